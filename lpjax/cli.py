@@ -1,0 +1,177 @@
+"""The ``lpjax`` command line.
+
+::
+
+    lpjax run CONFIG.yaml [key=value ...] [--output-dir DIR] [--t-end T]
+                          [--restart SNAP.h5] [--no-progress]
+    lpjax run --restart SNAP.h5 [key=value ...]     # the case stored in the snapshot
+    lpjax verify NAME [--output-dir DIR] [--quick]
+    lpjax list
+
+CONFIG is a path, or the name of a case in ``configs/`` (``lpjax run sod``). Overrides
+are ``dotted.key=value`` with the value read as YAML (``scene.n=800``,
+``scene.left=[1,0,1]``); flags win over overrides. Bad input and solver breakdowns print
+``lpjax: error: <message>`` to stderr and exit with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+
+__all__ = ["main", "build_parser"]
+
+EXIT_ERROR = 2
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="lpjax", description="Lagrangian particle solver for compressible flow (JAX).")
+    parser.add_argument("--version", action="version", version=f"lpjax {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("run", help="run a case file", description=(
+        "Run a 1D case. Writes config.yaml, HDF5 snapshots, particles.xdmf, profiles.png "
+        "and summary.json to a new run directory; the last stdout line is a JSON summary."))
+    p.add_argument("config", nargs="?", metavar="CONFIG",
+                   help="case file, or the name of a case in configs/ (see 'lpjax list'); "
+                        "optional with --restart (the snapshot's case is used)")
+    p.add_argument("overrides", nargs="*", metavar="key=value",
+                   help="config overrides, e.g. scene.n=800 numerics.cfl=0.4")
+    p.add_argument("--output-dir", metavar="DIR", help="parent of the run directory "
+                   "(output.dir)")
+    p.add_argument("--t-end", type=float, metavar="T", help="final time (scene.t_end)")
+    p.add_argument("--restart", metavar="SNAP.h5", help="continue from this snapshot")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("verify", help="run a verification case",
+                       description="Run one verification case of lpjax.verify.")
+    p.add_argument("name", metavar="NAME", help="verification case")
+    p.add_argument("--output-dir", metavar="DIR", default="runs/verify",
+                   help="where its outputs go (default: runs/verify)")
+    p.add_argument("--quick", action="store_true", help="a smaller, faster version")
+    p.set_defaults(func=_cmd_verify)
+
+    p = sub.add_parser("list", help="list the case files in configs/")
+    p.set_defaults(func=_cmd_list)
+    return parser
+
+
+# ----------------------------------------------------------------------------- commands
+def _cmd_run(args) -> int:
+    from . import scene1d
+    from .io import read_snapshot
+
+    config, overrides = args.config, list(args.overrides)
+    if config is not None and "=" in config and not Path(config).exists():
+        overrides.insert(0, config)  # `lpjax run --restart S key=value`: no CONFIG given
+        config = None
+    settings = {}
+    if args.output_dir is not None:
+        settings["output.dir"] = args.output_dir
+    if args.t_end is not None:
+        settings["scene.t_end"] = args.t_end
+    if args.no_progress:
+        settings["output.progress"] = False
+    if config is not None:
+        cfg = scene1d.load_case(scene1d.find_config(config), overrides, settings)
+    elif args.restart is not None:
+        from .config import apply_overrides, set_by_dotted
+
+        try:
+            stored = read_snapshot(args.restart).config
+        except OSError as exc:
+            if isinstance(exc, FileNotFoundError):
+                raise
+            raise ValueError(str(exc)) from exc
+        if not stored:
+            raise ValueError(f"snapshot {args.restart} stores no case config; name CONFIG")
+        stored.get("output", {})["name"] = None  # a new run directory, never the old one
+        cfg = apply_overrides(stored, overrides)
+        for key, value in settings.items():
+            set_by_dotted(cfg, key, value)
+        cfg = scene1d.resolve(cfg)
+    else:
+        raise ValueError("'lpjax run' needs a CONFIG (a case file or a name from "
+                         "'lpjax list'), or --restart SNAP.h5")
+    scene1d.run_case(cfg, restart=args.restart)
+    return 0
+
+
+def _cmd_verify(args) -> int:
+    try:
+        from . import verify
+    except ImportError as exc:
+        raise ValueError(f"verification cases are not available: {exc}") from exc
+    names = list(getattr(verify, "CASES", {}))
+    if args.name not in names:
+        raise ValueError(f"unknown verification case {args.name!r}; valid: "
+                         f"{', '.join(names) or '(none)'}")
+    out = verify.run_case(args.name, output_dir=args.output_dir, quick=args.quick)
+    if isinstance(out, dict) and out.get("passed") is False:
+        return 1
+    return 0
+
+
+def _describe(path: Path) -> tuple[str, str]:
+    """(kind, first comment line) of a case file, for 'lpjax list'."""
+    from .config import load_config
+
+    desc = ""
+    for line in path.read_text().splitlines():
+        if line.startswith("#"):
+            desc = line.lstrip("#").strip()
+            break
+        if line.strip():
+            break
+    try:
+        kind = load_config(path).get("scene", {}).get("kind", "-") or "-"
+    except Exception:  # noqa: BLE001 - a broken file still gets listed
+        kind = "?"
+    return str(kind), desc
+
+
+def _cmd_list(args) -> int:
+    from . import scene1d
+
+    paths = scene1d.list_configs()
+    if not paths:
+        print(f"no case files in {scene1d.CONFIG_DIR}")
+        return 0
+    rows = [(p.name, *_describe(p)) for p in paths]
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    print(f"case files in {scene1d.CONFIG_DIR}:")
+    for name, kind, desc in rows:
+        print(f"  {name:<{w0}}  {kind:<{w1}}  {desc}".rstrip())
+    return 0
+
+
+# ----------------------------------------------------------------------------- main
+def main(argv=None) -> int:
+    """Run the command line; returns the exit status (0 ok, 2 bad input or breakdown)."""
+    from .config import ConfigError
+    from .errors import LPError
+
+    parser = build_parser()
+    args, extra = parser.parse_known_args(argv)
+    if args.command == "run":  # overrides may also follow the flags: argparse leaves those
+        args.overrides += [e for e in extra if "=" in e and not e.startswith("-")]
+        extra = [e for e in extra if not ("=" in e and not e.startswith("-"))]
+    if extra:
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    try:
+        return args.func(args)
+    except (ConfigError, ValueError, FileNotFoundError, LPError) as exc:
+        print(f"lpjax: error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print("lpjax: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

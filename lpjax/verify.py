@@ -1,0 +1,265 @@
+"""Verification cases: convergence studies against exact solutions.
+
+Each case runs a resolution study, writes a PNG and returns a dict with at least ``case``,
+``passed`` (against the bar written in its docstring) and its figures (``n``, ``errors``,
+``order`` for a convergence study). ``lpjax verify NAME`` prints that dict as JSON on its
+last line. The tests in tests/test_verification.py call the same functions at smaller
+sizes.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import precision
+from .problems import riemann_problem, simple_wave, simple_wave_exact, vacuum_column
+from .riemann_exact import ExactRiemannSolver, Side
+from .solver import run
+
+
+def fitted_order(n, errors) -> float:
+    """Least-squares slope of -log(error) against log(n)."""
+    n, e = np.asarray(n, float), np.asarray(errors, float)
+    return float(-np.polyfit(np.log(n), np.log(e), 1)[0])
+
+
+def l1_error(result, exact_rho):
+    """L1 norm sum_i |rho_i - rho_exact(x_i)| w_i, w_i = m_i / rho_i the cell width."""
+    return float(np.sum(np.abs(result.rho - exact_rho) * result.m / result.rho))
+
+
+def _plot(path, title, series, profile=None):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ncols = 2 if profile is not None else 1
+    fig, axes = plt.subplots(1, ncols, figsize=(5.5 * ncols, 4.2), squeeze=False)
+    ax = axes[0, 0]
+    for label, (n, e) in series.items():
+        ax.loglog(n, e, "o-", label=label)
+    ax.set_xlabel("particles")
+    ax.set_ylabel("error")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    if profile is not None:
+        ax = axes[0, 1]
+        x, y, xe, ye, lab = profile
+        ax.plot(xe, ye, "k-", lw=1, label="exact")
+        ax.plot(x, y, ".", ms=3, label=lab)
+        ax.set_xlabel("x")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# ----------------------------------------------------------------------------- smooth wave
+def smooth_wave(ns=(32, 64, 128, 256, 512, 1024), t_end=1.0, amplitude=1e-3, out=None):
+    """Finite-amplitude simple wave (exact by characteristics), relative L2 error of u.
+
+    Bar: second order (default scheme) fitted order >= 1.8 and every error ratio per
+    doubling >= 3.5; first order fitted order in [0.8, 1.3].
+    """
+    runs = {"order 2 (conservative)": dict(order=2), "order 1 (conservative)": dict(order=1),
+            "order 2 (pressure form)": dict(order=2, scheme="pressure")}
+    res, last = {}, None
+    for label, kw in runs.items():
+        errs = []
+        for n in ns:
+            p = simple_wave(n, amplitude=amplitude)
+            r = run(p, t_end, **kw)
+            _, ue, _ = simple_wave_exact(p, r.x, t_end)
+            errs.append(float(np.linalg.norm(r.u - ue) / np.linalg.norm(ue)))
+            last = (r.x, r.u, r.x, ue, label)
+        res[label] = errs
+    e2, e1 = np.array(res["order 2 (conservative)"]), np.array(res["order 1 (conservative)"])
+    o2, o1 = fitted_order(ns, e2), fitted_order(ns, e1)
+    ratios = (e2[:-1] / e2[1:]).tolist()
+    passed = bool(o2 >= 1.8 and min(ratios) >= 3.5 and 0.8 <= o1 <= 1.3
+                  and fitted_order(ns, res["order 2 (pressure form)"]) >= 1.8)
+    if out:
+        _plot(out, "smooth wave: relative L2 error of u", {k: (ns, v) for k, v in res.items()}, last)
+    return {"case": "smooth-wave", "passed": passed, "n": list(ns), "errors": e2.tolist(),
+            "order": o2, "ratios": ratios, "errors_order1": e1.tolist(), "order_order1": o1,
+            "errors_pressure_form": res["order 2 (pressure form)"],
+            "order_pressure_form": fitted_order(ns, res["order 2 (pressure form)"]),
+            "amplitude": amplitude, "t": t_end, "norm": "relative L2 of u"}
+
+
+# ----------------------------------------------------------------------------- Riemann
+SOD = ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.2)
+
+
+def sod_diagnostics(result, ex: ExactRiemannSolver, t, x0=0.5):
+    """Plateau states and overshoots of a Sod-type run (left rarefaction, right shock).
+
+    Particles keep their material (Lagrangian), so left gas is left of the contact.
+    overshoot_shock: max (rho_i - rho_4) / rho_4 over the right gas behind the shock front
+    (positive: an overshoot). overshoot_contact: the largest |rho_i / rho_plateau - 1| over
+    particles in the two plateaus next to the contact (rarefaction tail to shock, less two
+    cell widths at the shock), signed.
+    """
+    s = ex.wave_speeds()
+    x_tail, x_c, x_s = (x0 + s[k] * t for k in ("left_tail", "contact", "right_shock"))
+    x, rho, u, P = result.x, result.rho, result.u, result.P
+    w = result.m / rho
+    left_gas = np.asarray(result.problem.state.x) < x0
+    r3, r4 = ex.rho_star_left, ex.rho_star_right
+    behind = (~left_gas) & (x < x_s + 2 * w)
+    osh = float(np.max((rho[behind] - r4) / r4))
+    zone3 = left_gas & (x > x_tail + 2 * w)
+    zone4 = (~left_gas) & (x < x_s - 2 * w)
+    dev = np.concatenate([rho[zone3] / r3 - 1, rho[zone4] / r4 - 1])
+
+    def mid(a, b):
+        return (x > a + 0.2 * (b - a)) & (x < b - 0.2 * (b - a))
+
+    plate = {}
+    for name, (a, b), ref in (("3", (x_tail, x_c), (r3, ex.u_star, ex.p_star)),
+                              ("4", (x_c, x_s), (r4, ex.u_star, ex.p_star))):
+        sel = mid(a, b)
+        for q, arr, rv in (("rho", rho, ref[0]), ("u", u, ref[1]), ("P", P, ref[2])):
+            plate[f"{q}{name}"] = float(np.mean(arr[sel]))
+            plate[f"{q}{name}_rel_error"] = float(np.mean(arr[sel]) / rv - 1)
+    return {"overshoot_shock": osh, "overshoot_contact": float(max(dev.max(), 0.0)),
+            "undershoot_contact": float(min(dev.min(), 0.0)), "plateau": plate}
+
+
+def riemann_study(left, right, t_end, ns, gamma=1.4, boundary=("wall", "wall"), **kw):
+    ex = ExactRiemannSolver(Side(*left, gamma=gamma), Side(*right, gamma=gamma))
+    errs, results = [], []
+    for n in ns:
+        p = riemann_problem(left, right, gamma=gamma, n=n, boundary=boundary)
+        r = run(p, t_end, **kw)
+        rho_e, _, _ = ex.solution(r.x, t_end, 0.5)
+        errs.append(l1_error(r, rho_e))
+        results.append(r)
+    return ex, errs, results
+
+
+def sod(ns=(100, 200, 400, 800), out=None):
+    """Sod at t = 0.2: L1 density error with and without the limiter, both schemes.
+
+    Bar (default scheme: conservative, order 2, limiter "extremum"): fitted order >= 0.8
+    from 100 to 800 particles, plateau states within 1% of exact at the finest n, shock
+    and contact overshoot <= 5%.
+    """
+    left, right, t = SOD
+    variants = {"default": {}, "vanleer": dict(limiter="vanleer"), "no limiter": dict(limiter="none"),
+                "order 1": dict(order=1), "pressure form": dict(scheme="pressure")}
+    out_d, keep = {}, None
+    for label, kw in variants.items():
+        ex, errs, results = riemann_study(left, right, t, ns, **kw)
+        try:
+            diag = sod_diagnostics(results[-1], ex, t)
+        except ValueError:
+            diag = {}
+        out_d[label] = {"errors": errs, "order": fitted_order(ns, errs), **diag}
+        if label == "default":
+            keep = results[-1]
+    d = out_d["default"]
+    worst_plateau = max(abs(v) for k, v in d["plateau"].items() if k.endswith("rel_error"))
+    passed = bool(d["order"] >= 0.8 and worst_plateau <= 0.01 and d["overshoot_shock"] <= 0.05
+                  and d["overshoot_contact"] <= 0.05)
+    if out:
+        xe = np.linspace(0, 1, 2001)
+        _plot(out, "Sod t=0.2: L1 density error", {k: (ns, v["errors"]) for k, v in out_d.items()},
+              (keep.x, keep.rho, xe, ex.solution(xe, t, 0.5)[0], f"default, n={ns[-1]}"))
+    return {"case": "sod", "passed": passed, "n": list(ns), "errors": d["errors"], "order": d["order"],
+            "overshoot_shock": d["overshoot_shock"], "overshoot_contact": d["overshoot_contact"],
+            "undershoot_contact": d["undershoot_contact"],
+            "plateau_worst_rel_error": worst_plateau, "variants": out_d,
+            "pyclaw_reference": {"n": [100, 200, 400, 800], "errors": [4.1e-3, 2.1e-3, 1.13e-3, 6.4e-4]}}
+
+
+def _strong(case, left, right, t_end, ns, out):
+    ex, errs, results = riemann_study(left, right, t_end, ns, boundary=("outflow", "outflow"))
+    finite = all(np.all(np.isfinite(r.P)) and np.all(np.isfinite(r.rho)) for r in results)
+    minP = float(min(r.P.min() for r in results))
+    minV = float(min((1 / r.rho).min() for r in results))
+    o = fitted_order(ns, errs)
+    passed = bool(finite and minP >= 0 and minV > 0 and o > 0.5)
+    if out:
+        r = results[-1]
+        xe = np.linspace(0, 1, 2001)
+        _plot(out, f"{case}: L1 density error", {"default": (ns, errs)},
+              (r.x, r.rho, xe, ex.solution(xe, t_end, 0.5)[0], f"n={ns[-1]}"))
+    return {"case": case, "passed": passed, "n": list(ns), "errors": errs, "order": o,
+            "min_P": minP, "min_V": minV, "fallback_particle_steps":
+            [r.fallback["particle_steps_below_order"] for r in results],
+            "energy_rel_change": [r.conservation["energy_rel_change"] for r in results]}
+
+
+def toro_123(ns=(100, 200, 400, 800), out=None):
+    """Toro test 2 (1-2-3, near vacuum), t = 0.15, transmissive ends.
+
+    Bar: finite, P >= 0, V > 0 at every resolution, L1 density error converging (order > 0.5).
+    """
+    return _strong("toro-123", (1.0, -2.0, 0.4), (1.0, 2.0, 0.4), 0.15, ns, out)
+
+
+def toro_strong(ns=(100, 200, 400, 800), out=None):
+    """Toro test 3 (pressure ratio 1e5), t = 0.012, transmissive ends. Bar as toro-123."""
+    return _strong("toro-strong", (1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, ns, out)
+
+
+def vacuum_expansion(ns=(100, 200, 400, 800), t_end=0.1, out=None):
+    """Gas column (rho = 1, P = 1, gamma = 1.4) expanding into vacuum from x = 0.5.
+
+    The front is the outer edge of the last cell; its mean speed is compared with the
+    exact 2c/(gamma-1). Bar: mass conserved to round-off, energy to 1e-10 (a free end does
+    no work), the front-speed error falls with every doubling and is below 10% at the
+    finest n, and the L1 density error converges.
+    """
+    g, rho0, P0, L = 1.4, 1.0, 1.0, 0.5
+    c = np.sqrt(g * P0 / rho0)
+    exact_speed = 2 * c / (g - 1)
+    ex = ExactRiemannSolver(Side(rho0, 0.0, P0, gamma=g), Side(0.0, 0.0, 0.0, gamma=g))
+    speeds, errs, mass, energy, last = [], [], [], [], None
+    for n in ns:
+        p = vacuum_column(rho0, 0.0, P0, gamma=g, n=n, length=L)
+        r = run(p, t_end)
+        front = r.x[-1] + 0.5 * r.m[-1] / r.rho[-1]
+        speeds.append(float((front - L) / t_end))
+        rho_e, _, _ = ex.solution(r.x, t_end, L)
+        errs.append(l1_error(r, rho_e))
+        mass.append(r.conservation["mass_rel_change"])
+        energy.append(r.conservation["energy_rel_change"])
+        last = r
+    serr = [abs(s / exact_speed - 1) for s in speeds]
+    passed = bool(all(abs(m) < 1e-13 for m in mass) and all(abs(e) < 1e-10 for e in energy)
+                  and all(a > b for a, b in zip(serr, serr[1:])) and serr[-1] < 0.10
+                  and fitted_order(ns, errs) > 0.5)
+    if out:
+        xe = np.linspace(0.0, L + 1.1 * exact_speed * t_end, 2001)
+        _plot(out, "vacuum expansion", {"L1 density": (ns, errs), "front speed rel. error": (ns, serr)},
+              (last.x, last.rho, xe, ex.solution(xe, t_end, L)[0], f"n={ns[-1]}"))
+    return {"case": "vacuum-expansion", "passed": passed, "n": list(ns), "errors": errs,
+            "order": fitted_order(ns, errs), "front_speed": speeds, "front_speed_exact": exact_speed,
+            "front_speed_rel_error": serr, "mass_rel_change": mass, "energy_rel_change": energy}
+
+
+CASES = {"smooth-wave": smooth_wave, "sod": sod, "vacuum-expansion": vacuum_expansion,
+         "toro-123": toro_123, "toro-strong": toro_strong}
+QUICK = {"smooth-wave": dict(ns=(32, 64, 128, 256, 512)), "sod": dict(ns=(100, 200, 400)),
+         "vacuum-expansion": dict(ns=(100, 200, 400)), "toro-123": dict(ns=(100, 200, 400)),
+         "toro-strong": dict(ns=(100, 200, 400))}
+
+
+def run_case(name: str, output_dir="runs/verify", quick: bool = False) -> dict:
+    """Run a case, write ``<output_dir>/<name>.png`` and ``.json``, print the JSON last."""
+    if name not in CASES:
+        raise ValueError(f"unknown verification case {name!r}; valid: {', '.join(CASES)}")
+    precision.set_precision("float64")
+    os.makedirs(output_dir, exist_ok=True)
+    kw = dict(QUICK[name]) if quick else {}
+    res = CASES[name](out=os.path.join(output_dir, f"{name}.png"), **kw)
+    Path(output_dir, f"{name}.json").write_text(json.dumps(res, indent=1))
+    print(json.dumps(res))
+    return res
