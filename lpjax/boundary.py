@@ -19,7 +19,9 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-NG = 2
+# Three ghosts: two-neighbour stencils, plus the limiter's curvature test at the ghost next
+# to the boundary (so a periodic image is limited exactly like the particle it copies).
+NG = 3
 KINDS = ("vacuum", "wall", "periodic", "outflow")
 
 

@@ -46,10 +46,6 @@ class EOS(eqx.Module):
         """Acoustic impedance Z = rho c = c / V (the Lagrangian sound speed)."""
         return self.sound_speed(P, V) / V
 
-    def escape_speed(self, P, V):
-        """Speed 2 c / (gamma - 1) of the front of an expansion into vacuum, relative to the gas."""
-        return 2.0 * self.sound_speed(P, V) / (self.gamma - 1.0)
-
     @property
     def pressure_floor(self):
         """Lowest admissible pressure (the state is non-physical below it)."""

@@ -68,6 +68,10 @@ def operator(d, mask, order: int, weights=None, rcond: float = 1e-8):
     w = jnp.where(mask, 1.0 if weights is None else weights, 0.0)
     sw = jnp.sqrt(w)
     A = monomials(d / scale, order) * sw[:, None]
+    p = A.shape[1]
+    if k < p:  # fewer rows than unknowns: pad with empty rows (the stencil is flagged)
+        A = jnp.concatenate([A, jnp.zeros((p - k, p), A.dtype)])
+        sw = jnp.concatenate([sw, jnp.zeros(p - k, sw.dtype)])
     Q, R = jnp.linalg.qr(A)  # (k, p), (p, p) reduced
     diag = jnp.abs(jnp.diagonal(R))
     ok = jnp.min(diag) > rcond * jnp.maximum(jnp.max(diag), 1e-300)
@@ -76,7 +80,7 @@ def operator(d, mask, order: int, weights=None, rcond: float = 1e-8):
     Cs = jax.scipy.linalg.solve_triangular(Rsafe, Q.T * sw[None, :], lower=False)
     Cs = jnp.where(ok, Cs, 0.0)
     powers = jnp.array([1] * dim + ([2] * (n_unknowns(dim, 2) - dim) if order == 2 else []))
-    C = Cs / scale ** powers[:, None]
+    C = Cs[:, :k] / scale ** powers[:, None]
     return C, ok
 
 

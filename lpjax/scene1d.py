@@ -14,14 +14,16 @@ not silently run as something else):
 kind               scene keys used
 =================  ==================================================================
 ``riemann``        ``left``, ``right`` = [rho, u, P] (required); ``x0`` (default: the
-                   middle of ``domain``); ``layout``; ``boundary`` (default walls)
+                   middle of ``domain``); ``layout``; ``boundary`` (default walls; any
+                   kind of :mod:`lpjax.boundary`)
 ``vacuum-column``  ``left`` = [rho, u, P] of the gas in ``domain`` (default [0, 0.5]);
                    a wall at the left end, vacuum to the right (``boundary`` is fixed)
 ``smooth-wave``    ``amplitude`` (default 1e-3) of a right-moving simple wave in the
                    periodic box ``domain`` (``boundary`` is fixed)
 =================  ==================================================================
 
-Every kind uses ``domain``, ``gamma``, ``n`` and ``t_end`` (required).
+Every kind uses ``domain``, ``gamma`` (default 1.4), ``n`` (default 400) and ``t_end``
+(required); ``layout`` has a default and is ignored by the kinds that do not use it.
 
 :func:`run_case` makes a run directory ``output.dir/output.name`` (default name: the
 case name and the time), saves the resolved config there (``config.yaml``), writes an

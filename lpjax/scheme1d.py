@@ -95,9 +95,7 @@ def conservative_fluxes(p: Padded, eos, dt, level: int, limiter: str = "extremum
     if level == 0:
         zmax = jnp.maximum(Z_l, Z_r)
         Z_l, Z_r = jnp.where(Z_l > 0, zmax, 0.0), jnp.where(Z_r > 0, zmax, 0.0)
-    esc = 2.0 / (eos.gamma - 1.0)
-    return acoustic.solve(u_l, P_l, Z_l, u_r, P_r, Z_r, eos.pressure_floor,
-                          esc * p.c[jl], esc * p.c[jr])
+    return acoustic.solve(u_l, P_l, Z_l, u_r, P_r, Z_r, eos.pressure_floor)
 
 
 def conservative_update(state: Particles, eos, flux: acoustic.InterfaceFlux, dt):

@@ -209,19 +209,44 @@ def toro_strong(ns=(100, 200, 400, 800), out=None):
     return _strong("toro-strong", (1.0, 0.0, 1000.0), (1.0, 0.0, 0.01), 0.012, ns, out)
 
 
+def outer_shell_exact(rho0, P0, gamma, m, t, x_front0):
+    """Exact centre of mass and mean velocity of the outermost mass m of a gas at rest
+    (rho0, P0) expanding into vacuum, at time t (the fan of Toro sec. 4.6, x_front0 the
+    initial surface). A Lagrangian particle of mass m is compared with these: the edge of
+    a finite-mass particle cannot reach the front, whose mass is zero, and the velocity
+    deficit of the outer shell only falls like m^((gamma-1)/(gamma+1)).
+    """
+    c0 = np.sqrt(gamma * P0 / rho0)
+    xi_max = 2 * c0 / (gamma - 1)
+    xi = np.linspace(-c0, xi_max, 200001)
+    c = 2 / (gamma + 1) * c0 - (gamma - 1) / (gamma + 1) * xi
+    rho = rho0 * np.clip(c / c0, 0, None) ** (2 / (gamma - 1))
+    u = 2 / (gamma + 1) * (c0 + xi)
+    dm = rho * t * np.gradient(xi)
+    outer = np.cumsum(dm[::-1])[::-1]  # mass beyond each point
+    sel = outer <= m
+    if outer[0] < m:
+        raise ValueError("shell mass exceeds the fan's mass")
+    mm = np.sum(dm[sel])
+    return (float(x_front0 + np.sum(dm[sel] * xi[sel] * t) / mm), float(np.sum(dm[sel] * u[sel]) / mm))
+
+
 def vacuum_expansion(ns=(100, 200, 400, 800), t_end=0.1, out=None):
     """Gas column (rho = 1, P = 1, gamma = 1.4) expanding into vacuum from x = 0.5.
 
-    The front is the outer edge of the last cell; its mean speed is compared with the
-    exact 2c/(gamma-1). Bar: mass conserved to round-off, energy to 1e-10 (a free end does
-    no work), the front-speed error falls with every doubling and is below 10% at the
-    finest n, and the L1 density error converges.
+    Reported: the speed of the outer edge of the last particle against the exact front
+    speed 2c/(gamma-1); the last particle's position and velocity against the exact
+    centre of mass and mean velocity of the outermost shell of the same mass
+    (:func:`outer_shell_exact`); the L1 density error. Bar: mass conserved to round-off,
+    energy to 1e-10 (a free end does no work), the outer particle's velocity within 5% of
+    the exact shell velocity at the finest n with its error falling, the front-speed error
+    falling with every doubling, and the L1 density error converging (order > 0.5).
     """
     g, rho0, P0, L = 1.4, 1.0, 1.0, 0.5
     c = np.sqrt(g * P0 / rho0)
     exact_speed = 2 * c / (g - 1)
     ex = ExactRiemannSolver(Side(rho0, 0.0, P0, gamma=g), Side(0.0, 0.0, 0.0, gamma=g))
-    speeds, errs, mass, energy, last = [], [], [], [], None
+    speeds, errs, mass, energy, last, shell_u, shell_x = [], [], [], [], None, [], []
     for n in ns:
         p = vacuum_column(rho0, 0.0, P0, gamma=g, n=n, length=L)
         r = run(p, t_end)
@@ -231,18 +256,25 @@ def vacuum_expansion(ns=(100, 200, 400, 800), t_end=0.1, out=None):
         errs.append(l1_error(r, rho_e))
         mass.append(r.conservation["mass_rel_change"])
         energy.append(r.conservation["energy_rel_change"])
+        xs, us = outer_shell_exact(rho0, P0, g, float(r.m[-1]), t_end, L)
+        shell_u.append(float(r.u[-1] / us - 1))
+        shell_x.append(float((r.x[-1] - xs) / (exact_speed * t_end)))
         last = r
     serr = [abs(s / exact_speed - 1) for s in speeds]
+    falling = lambda v: all(abs(a) > abs(b) for a, b in zip(v, v[1:]))  # noqa: E731
     passed = bool(all(abs(m) < 1e-13 for m in mass) and all(abs(e) < 1e-10 for e in energy)
-                  and all(a > b for a, b in zip(serr, serr[1:])) and serr[-1] < 0.10
+                  and falling(serr) and abs(shell_u[-1]) < 0.05 and falling(shell_u)
                   and fitted_order(ns, errs) > 0.5)
     if out:
         xe = np.linspace(0.0, L + 1.1 * exact_speed * t_end, 2001)
-        _plot(out, "vacuum expansion", {"L1 density": (ns, errs), "front speed rel. error": (ns, serr)},
+        _plot(out, "vacuum expansion", {"L1 density": (ns, errs), "front speed rel. error": (ns, serr),
+                                        "outer particle u vs exact shell": (ns, np.abs(shell_u))},
               (last.x, last.rho, xe, ex.solution(xe, t_end, L)[0], f"n={ns[-1]}"))
     return {"case": "vacuum-expansion", "passed": passed, "n": list(ns), "errors": errs,
             "order": fitted_order(ns, errs), "front_speed": speeds, "front_speed_exact": exact_speed,
-            "front_speed_rel_error": serr, "mass_rel_change": mass, "energy_rel_change": energy}
+            "front_speed_rel_error": serr, "outer_particle_u_rel_error": shell_u,
+            "outer_particle_x_error_over_front_distance": shell_x,
+            "mass_rel_change": mass, "energy_rel_change": energy}
 
 
 CASES = {"smooth-wave": smooth_wave, "sod": sod, "vacuum-expansion": vacuum_expansion,
