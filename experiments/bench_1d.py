@@ -16,26 +16,41 @@ Method, per configuration:
   found by a short secant/bisection search on runs at N_cal = min(N, 1000): with uniform
   spacing the discrete Sod solution is self-similar in (N t, step) until a wave reaches a
   wall, so the step count reached at time t depends only on N t and the search is cheap.
-  (The step rate depends on the scheme: the pressure form takes ~5x more steps than the
+  (The step rate depends on the scheme: the pressure form takes ~6x more steps than the
   conservative one to reach the same t on this problem.)
 * Warm-up: one run of a few steps (N t = 1). It compiles the chunk for that
   shape/dtype/configuration, then executes it once in full. compile_s = warm-up wall
   time - the steady time of one chunk (timed median / chunks executed).
+* Probe: one untimed run to that t_end at N itself; if its step count falls outside
+  [ACCEPT, 1] x chunks x chunk (float32 rounding or the pressure form's sensitivity can
+  shift it from the N_cal count), t_end is rescaled once in proportion.
 * Timed: ``repeats`` runs (3) of the same t_end from the initial state; the median wall
-  time is reported. :func:`lpjax.run` returns host values (it syncs after every chunk),
-  so its ``wall_time`` covers all device work.
+  time is reported, with the spread (max - min) / min of the repeats. :func:`lpjax.run`
+  returns host values (it syncs after every chunk), so its ``wall_time`` covers all
+  device work.
 * Throughput = N * steps / median wall, steps = the steps taken to t_end.
 * A fit wall/step = a + b N per (order, scheme, precision) splits the cost into a fixed
   part a (dispatch, scan bookkeeping, reductions' latency) and a per-particle part b.
 
+Cores: by default the process pins itself to ONE core (``--cores 1``) before JAX starts.
+With jaxlib 0.10.2, XLA:CPU runs independent batched LAPACK calls (the QR of the order-2
+GFD fit, one per one-sided stencil) concurrently on its intra-op pool, and each splits
+its batch into tasks on that same pool and blocks waiting for them: with a pool of 2
+threads two such calls deadlock the process (11 of 12 processes at N = 1e5, order 2;
+all threads idle in ``jax::ParallelBatchMap``). A pool of one runs the batch inline. On this 2-core
+machine one core was also not slower than two at N = 1e4. ``--cores all`` uses every
+core; a watchdog then turns a hang into a stack dump and exit after 600 s.
+
 Run:  python experiments/bench_1d.py            (full, ~6-8 min on a 2-core CPU)
       python experiments/bench_1d.py --quick    (~1 min: N = 1e3, 1e4; one chunk; 1 repeat)
-Prints a markdown table and writes JSON to experiments/results/bench_1d.json
-(--quick: bench_1d_quick.json).
+      python experiments/bench_1d.py --cores all --sizes 1000 10000   (threads comparison)
+Prints a markdown table and writes JSON to experiments/results/bench_1d.json (--quick,
+--cores, --sizes add a suffix, e.g. bench_1d_quick.json, so the full result is kept).
 """
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import math
 import os
@@ -45,10 +60,9 @@ import sys
 import time
 from pathlib import Path
 
-import jax
 import numpy as np
 
-import lpjax
+jax = lpjax = None  # imported in main(), after the CPU affinity is set
 
 LEFT, RIGHT = (1.0, 0.0, 1.0), (0.125, 0.0, 0.1)
 CFL = 0.5
@@ -61,6 +75,8 @@ APRIORI_STEPS_PER_NT = 6.7  # conservative Sod, CFL 0.5 (measured); first guess 
 # N -> (chunk, timed chunks)
 PLAN_FULL = {100: (256, 4), 1_000: (256, 4), 10_000: (256, 2), 100_000: (128, 1)}
 PLAN_QUICK = {1_000: (256, 1), 10_000: (256, 1)}
+
+WATCHDOG_S = 600      # a configuration that takes longer is stuck: dump stacks and exit
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUT = HERE / "results" / "bench_1d.json"
@@ -118,6 +134,13 @@ def bench_one(n, order, scheme, prec, chunk, n_chunks, repeats, taus, log):
             raise RuntimeError(f"N = {n_cal} must run before N = {n} (t_end search)")
         taus[key] = find_tau(n_cal, order, scheme, prec, chunk, n_chunks, log)
     t_end = taus[key][0] / n
+    cap = n_chunks * chunk
+    # the search ran at N_cal; rounding (float32) and the pressure form's sensitivity can
+    # shift the count at N: one proportional correction from a probe run at N itself
+    probe = lpjax.run(p, t_end, **kw).steps
+    retuned = not ACCEPT * cap <= probe <= cap
+    if retuned:
+        t_end *= FILL * cap / probe
     walls, steps = [], None
     for _ in range(repeats):
         r = lpjax.run(p, t_end, **kw)
@@ -132,7 +155,9 @@ def bench_one(n, order, scheme, prec, chunk, n_chunks, repeats, taus, log):
     return {
         "N": n, "order": order, "scheme": scheme, "precision": prec, "chunk": chunk,
         "t_end": t_end, "steps": steps, "chunks_executed": executed,
-        "wall_s": walls, "median_wall_s": med,
+        "wall_s": walls, "median_wall_s": med, "min_wall_s": min(walls),
+        "spread": (max(walls) - min(walls)) / min(walls),
+        "probe_steps": probe, "t_end_retuned": retuned,
         "us_per_step": 1e6 * med / steps,
         "ns_per_particle_step": 1e9 * med / (steps * n),
         "particle_steps_per_s": n * steps / med,
@@ -180,15 +205,15 @@ def machine():
 def markdown(rows, fits):
     lines = [
         "| N | order | scheme | precision | chunk | steps | median wall [s] | us/step"
-        " | ns/particle-step | Mparticle-steps/s | compile [s] |",
-        "|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|",
+        " | ns/particle-step | Mparticle-steps/s | spread | compile [s] |",
+        "|---:|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
             f"| {r['N']:,} | {r['order']} | {r['scheme']} | {r['precision']} | {r['chunk']} "
             f"| {r['steps']} | {r['median_wall_s']:.3f} | {r['us_per_step']:,.0f} "
             f"| {r['ns_per_particle_step']:,.0f} | {r['particle_steps_per_s'] / 1e6:.2f} "
-            f"| {r['compile_s']:.2f} |")
+            f"| {r['spread']:.0%} | {r['compile_s']:.2f} |")
     if fits:
         lines += ["", "Fit of wall time per step = a + b N over the sizes above:", "",
                   "| order | scheme | precision | a: fixed [us/step] | b [ns/particle-step]"
@@ -202,27 +227,69 @@ def markdown(rows, fits):
     return "\n".join(lines)
 
 
+def pin_cores(spec):
+    """Restrict this process to `spec` cores ("all" or a count) before JAX starts.
+
+    XLA:CPU sizes its intra-op thread pool from the affinity mask when the CPU client
+    is created, so this must run before the first JAX computation.
+    """
+    avail = sorted(os.sched_getaffinity(0))
+    if spec == "all":
+        return avail
+    k = int(spec)
+    if not 1 <= k <= len(avail):
+        raise SystemExit(f"--cores {spec}: this process may use {len(avail)} cores")
+    use = avail[-k:]
+    os.sched_setaffinity(0, use)
+    return use
+
+
 def main(argv=None):
+    global jax, lpjax
     argv = sys.argv[1:] if argv is None else list(argv)
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true",
                     help="~1 minute: N = 1e3 and 1e4 only, one timed chunk, one repeat")
     ap.add_argument("--repeats", type=int, default=None, help="timed runs per config (3; quick: 1)")
+    ap.add_argument("--cores", default="1",
+                    help="cores to run on: a count (default 1) or 'all'. With jaxlib 0.10.x and "
+                         "a pool of >= 2 threads, batched LAPACK QR (order-2 GFD) can deadlock "
+                         "XLA's intra-op pool at N ~ 1e5; a pool of one cannot")
+    ap.add_argument("--sizes", type=int, nargs="+", default=None,
+                    help="run only these N (from the plan: 100 1000 10000 100000; quick: 1000 10000)")
     ap.add_argument("--out", type=Path, default=None,
-                    help="JSON path (default experiments/results/bench_1d.json; "
-                         "quick: experiments/results/bench_1d_quick.json)")
+                    help="JSON path (default experiments/results/bench_1d.json; other "
+                         "options add a suffix: bench_1d_quick.json, bench_1d_cores-all_N1000-10000.json)")
     args = ap.parse_args(argv)
 
+    cores = pin_cores(args.cores)
+    import jax as _jax
+    import lpjax as _lpjax
+    jax, lpjax = _jax, _lpjax
     lpjax.set_precision("float64")  # float32 problems are built in float32 explicitly
     plan = PLAN_QUICK if args.quick else PLAN_FULL
+    if args.sizes:
+        full = {**PLAN_FULL, **PLAN_QUICK} if args.quick else PLAN_FULL
+        bad = [n for n in args.sizes if n not in full]
+        if bad:
+            raise SystemExit(f"--sizes {bad}: not in the plan {sorted(full)}")
+        plan = {n: full[n] for n in args.sizes}
+        if any(n > CAL_N for n in plan) and CAL_N not in plan:
+            raise SystemExit(f"N > {CAL_N} needs N = {CAL_N} in --sizes (t_end search)")
     repeats = args.repeats or (1 if args.quick else 3)
-    out = args.out or (DEFAULT_OUT.with_name("bench_1d_quick.json") if args.quick else DEFAULT_OUT)
+    tag = ("_quick" if args.quick else "") + ("" if args.cores == "1" else f"_cores-{args.cores}") \
+        + ("_N" + "-".join(map(str, sorted(plan))) if args.sizes else "")
+    out = args.out or DEFAULT_OUT.with_name(f"bench_1d{tag}.json")
+    print(f"running on core(s) {cores} of {os.cpu_count()}; jax {jax.__version__}, "
+          f"{jax.devices()}", file=sys.stderr, flush=True)
 
     t0 = time.perf_counter()
     taus, log, rows = {}, [], []
     for n, order, scheme, prec in configs(sorted(plan)):
         chunk, n_chunks = plan[n]
+        faulthandler.dump_traceback_later(WATCHDOG_S, exit=True)
         r = bench_one(n, order, scheme, prec, chunk, n_chunks, repeats, taus, log)
+        faulthandler.cancel_dump_traceback_later()
         rows.append(r)
         print(f"[{time.perf_counter() - t0:6.1f} s] N={n:>6} order={order} {scheme:12s} {prec}: "
               f"{r['steps']} steps, {r['median_wall_s']:.3f} s, "
@@ -238,7 +305,7 @@ def main(argv=None):
         "quick": args.quick, "repeats": repeats, "cfl": CFL,
         "problem": {"name": "sod", "left": LEFT, "right": RIGHT, "domain": [0.0, 1.0],
                     "boundary": "wall/wall", "layout": "uniform", "limiter": "extremum"},
-        "machine": machine(), "total_wall_s": total, "results": rows, "fits": fits,
+        "machine": {**machine(), "cores_used": cores}, "total_wall_s": total, "results": rows, "fits": fits,
         "t_end_search": log, "markdown": table,
     }, indent=2))
     print(f"\nwrote {out} ({total:.0f} s total)", file=sys.stderr)
