@@ -32,14 +32,13 @@ Method, per configuration:
 * A fit wall/step = a + b N per (order, scheme, precision) splits the cost into a fixed
   part a (dispatch, scan bookkeeping, reductions' latency) and a per-particle part b.
 
-Cores: by default the process pins itself to ONE core (``--cores 1``) before JAX starts.
-With jaxlib 0.10.2, XLA:CPU runs independent batched LAPACK calls (the QR of the order-2
-GFD fit, one per one-sided stencil) concurrently on its intra-op pool, and each splits
-its batch into tasks on that same pool and blocks waiting for them: with a pool of 2
-threads two such calls deadlock the process (11 of 12 processes at N = 1e5, order 2;
-all threads idle in ``jax::ParallelBatchMap``). A pool of one runs the batch inline. On this 2-core
-machine one core was also not slower than two at N = 1e4. ``--cores all`` uses every
-core; a watchdog then turns a hang into a stack dump and exit after 600 s.
+Cores: by default the process pins itself to ONE core (``--cores 1``) before JAX starts:
+on this 2-core machine one core was faster than two at every size measured (small fused
+kernels; docs/performance.md, "Threads"). History: GFD used to factor its stencils with
+jaxlib 0.10.2's batched LAPACK QR, which deadlocked XLA's 2-thread intra-op pool at
+N = 1e5 (11 of 12 processes, all threads idle in ``jax::ParallelBatchMap``); lpjax.gfd now
+uses its own QR (no LAPACK call in the compiled step) and ``--cores all`` runs at 1e5.
+A watchdog still turns any hang into a stack dump and exit after 600 s.
 
 Run:  python experiments/bench_1d.py            (full, ~6-8 min on a 2-core CPU)
       python experiments/bench_1d.py --quick    (~1 min: N = 1e3, 1e4; one chunk; 1 repeat)
@@ -252,9 +251,7 @@ def main(argv=None):
                     help="~1 minute: N = 1e3 and 1e4 only, one timed chunk, one repeat")
     ap.add_argument("--repeats", type=int, default=None, help="timed runs per config (3; quick: 1)")
     ap.add_argument("--cores", default="1",
-                    help="cores to run on: a count (default 1) or 'all'. With jaxlib 0.10.x and "
-                         "a pool of >= 2 threads, batched LAPACK QR (order-2 GFD) can deadlock "
-                         "XLA's intra-op pool at N ~ 1e5; a pool of one cannot")
+                    help="cores to run on: a count (default 1, the faster here) or 'all'")
     ap.add_argument("--sizes", type=int, nargs="+", default=None,
                     help="run only these N (from the plan: 100 1000 10000 100000; quick: 1000 10000)")
     ap.add_argument("--out", type=Path, default=None,

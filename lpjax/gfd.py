@@ -9,8 +9,8 @@ for the Taylor coefficients theta (the derivatives at 0) by weighted least squar
 Polynomial Fitting"). Unknowns: order 1 has d (the gradient); order 2 adds the second
 derivatives (1D: 2 unknowns, 2D: 5, 3D: 9).
 
-The fit matrix depends only on positions, so it is factorised once (QR of the scaled,
-weighted matrix) into an operator C (p x k) with theta = C (U_nbrs - U_0); C is applied to
+The fit matrix depends only on positions, so it is factorised once (a thin QR of the
+scaled, weighted matrix, :func:`small_qr`) into an operator C (p x k) with theta = C (U_nbrs - U_0); C is applied to
 every field on that stencil. Offsets are scaled by the stencil's largest distance to keep
 the matrix well conditioned, and C is unscaled afterwards. A stencil whose R factor has a
 tiny diagonal is reported as ill conditioned (``ok`` False) rather than silently used.
@@ -62,26 +62,71 @@ def operator(d, mask, order: int, weights=None, rcond: float = 1e-8):
         False for a rank-deficient or badly conditioned stencil.
     """
     k, dim = d.shape
-    dist = jnp.sqrt(jnp.sum(jnp.where(mask[:, None], d, 0.0) ** 2, axis=-1))
+    dist = _safe_sqrt(jnp.sum(jnp.where(mask[:, None], d, 0.0) ** 2, axis=-1))
     scale = jnp.max(jnp.where(mask, dist, 0.0))
     scale = jnp.where(scale > 0, scale, 1.0)
     w = jnp.where(mask, 1.0 if weights is None else weights, 0.0)
-    sw = jnp.sqrt(w)
+    sw = _safe_sqrt(w)
     A = monomials(d / scale, order) * sw[:, None]
-    p = A.shape[1]
-    if k < p:  # fewer rows than unknowns: pad with empty rows (the stencil is flagged)
-        A = jnp.concatenate([A, jnp.zeros((p - k, p), A.dtype)])
-        sw = jnp.concatenate([sw, jnp.zeros(p - k, sw.dtype)])
-    Q, R = jnp.linalg.qr(A)  # (k, p), (p, p) reduced
+    Q, R = small_qr(A)
     diag = jnp.abs(jnp.diagonal(R))
-    ok = jnp.min(diag) > rcond * jnp.maximum(jnp.max(diag), 1e-300)
-    # Guard the triangular solve of a singular R so no inf/NaN leaks (double where).
-    Rsafe = jnp.where(ok, R, jnp.eye(R.shape[0], dtype=R.dtype))
-    Cs = jax.scipy.linalg.solve_triangular(Rsafe, Q.T * sw[None, :], lower=False)
-    Cs = jnp.where(ok, Cs, 0.0)
+    ok = jnp.min(diag) > rcond * jnp.maximum(jnp.max(diag), jnp.finfo(A.dtype).tiny)
+    Cs = back_substitute(R, Q.T * sw[None, :], ok)
     powers = jnp.array([1] * dim + ([2] * (n_unknowns(dim, 2) - dim) if order == 2 else []))
-    C = Cs[:, :k] / scale ** powers[:, None]
+    C = Cs / scale ** powers[:, None]
     return C, ok
+
+
+def _safe_sqrt(x):
+    pos = x > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
+
+
+def small_qr(A):
+    """Thin QR of a small (k, p) matrix by Gram-Schmidt applied twice (CGS2).
+
+    Written out column by column (p <= 9) in plain array operations instead of LAPACK:
+    a vmapped batch of tiny QRs is then fused elementwise work, and it avoids jaxlib
+    0.10.2's batched CPU LAPACK kernels, which deadlock when two of them run at once on a
+    small thread pool (docs/performance.md, "Threads"). Twice-applied Gram-Schmidt is
+    orthogonal to working precision for the well-scaled matrices GFD builds. A column
+    that is (numerically) dependent on the previous ones gets a zero diagonal in R and a
+    zero column in Q, which :func:`operator` flags; no NaN is produced, values or
+    gradients (double ``where``).
+    """
+    k, p = A.shape
+    qs, rcols = [], []
+    for j in range(p):
+        v = A[:, j]
+        r = jnp.zeros(p, A.dtype)
+        if qs:
+            Qj = jnp.stack(qs, axis=1)  # (k, j)
+            for _ in range(2):
+                c = Qj.T @ v
+                v = v - Qj @ c
+                r = r.at[:j].add(c)
+        nrm2 = jnp.sum(v * v)
+        col_scale = jnp.sum(A[:, j] * A[:, j])
+        keep = nrm2 > (1e3 * jnp.finfo(A.dtype).eps) ** 2 * jnp.maximum(col_scale, jnp.finfo(A.dtype).tiny)
+        nrm = jnp.where(keep, jnp.sqrt(jnp.where(keep, nrm2, 1.0)), 0.0)
+        qs.append(jnp.where(keep, v / jnp.where(keep, nrm, 1.0), 0.0))
+        rcols.append(r.at[j].set(nrm))
+    return jnp.stack(qs, axis=1), jnp.stack(rcols, axis=1)
+
+
+def back_substitute(R, B, ok):
+    """Solve R X = B for upper-triangular R (p, p), B (p, k); zero where not ``ok``."""
+    p = R.shape[0]
+    diag = jnp.diagonal(R)
+    good = ok & jnp.all(diag != 0)
+    dsafe = jnp.where(good, diag, 1.0)
+    rows = [None] * p
+    for i in range(p - 1, -1, -1):
+        acc = B[i]
+        for j in range(i + 1, p):
+            acc = acc - R[i, j] * rows[j]
+        rows[i] = acc / dsafe[i]
+    return jnp.where(good, jnp.stack(rows), 0.0)
 
 
 def apply(C, df):

@@ -447,6 +447,8 @@ def headline(cfg: Mapping, problem: Problem, result, exact=None) -> dict:
         "energy_rel_change": float(c["energy_rel_change"]),
         "steps": int(result.steps), "wall_time_s": float(result.wall_time),
         "kind": s["kind"], "momentum_rel_change": float(c["momentum_rel_change"]),
+        "momentum_rel_drift": float(c["momentum_rel_drift"]),
+        "energy_rel_drift": float(c["energy_rel_drift"]),
         "l1_mass_fraction": frac, "exact": note, "boundary": list(s["boundary"]),
     }
 
@@ -456,8 +458,12 @@ def format_table(h: Mapping) -> str:
     def f(v, spec):
         return "n/a" if v is None else format(v, spec)
 
-    bnd = h.get("boundary", ())
-    forces = "wall" in bnd or "outflow" in bnd
+    def drift(key):
+        v = h.get(key)
+        if v is None or v != v:  # absent, or NaN (the pressure form has no end fluxes)
+            return ""
+        return f"; drift less the ends' input {v:.1e}"
+
     rows = [
         ("case", f"{h['case']} ({h['kind']}, n = {h['n']})"),
         ("t", f"{h['t']:.6g} after {h['steps']} steps"),
@@ -466,10 +472,8 @@ def format_table(h: Mapping) -> str:
             else f"  (over {100 * h['l1_mass_fraction']:.1f}% of the mass)")),
         ("exact solution", h["exact"]),
         ("mass change", f(h["mass_rel_change"], ".3e")),
-        ("momentum change", f(h["momentum_rel_change"], ".3e")
-         + ("  (wall/outflow ends exert forces)" if forces else "")),
-        ("energy change", f(h["energy_rel_change"], ".3e")
-         + ("  (outflow ends do work)" if "outflow" in bnd else "")),
+        ("momentum change", f(h["momentum_rel_change"], ".3e") + drift("momentum_rel_drift")),
+        ("energy change", f(h["energy_rel_change"], ".3e") + drift("energy_rel_drift")),
         ("wall time", f"{h['wall_time_s']:.2f} s (including JIT compile)"),
     ]
     if "run_dir" in h:

@@ -131,7 +131,19 @@ def conservative_step(state: Particles, eos, bnd: Boundary, dt, order: int, limi
         V1, u1, P1 = conservative_update(state, eos, flux, dt)
         level = jnp.where(iface[:-1] | iface[1:], jnp.minimum(level, lev), level)
     level = jnp.where(admissible(V1, P1, u1, eos), level, -1)
-    return V1, u1, P1, level
+    return V1, u1, P1, level, boundary_input(flux, dt)
+
+
+def boundary_input(flux: acoustic.InterfaceFlux, dt):
+    """Momentum and energy that enter through the two ends in one step.
+
+    The left end pushes with P*_{1/2} on the first particle and the right end with
+    -P*_{N+1/2} on the last, doing work P* u* on them; inner fluxes telescope. For a
+    periodic box the two ends are one interface and the inputs cancel exactly.
+    """
+    dp = dt * (flux.P[0] - flux.P[-1])
+    dE = dt * (flux.P[0] * flux.u_right[0] - flux.P[-1] * flux.u_left[-1])
+    return jnp.stack([dp, dE])
 
 
 # ----------------------------------------------------------------------------- pressure form
@@ -187,15 +199,21 @@ def pressure_step(state: Particles, eos, bnd: Boundary, dt, order: int, limiter:
             V1, u1, P1 = (jnp.where(ok, c_, o_) for c_, o_ in ((Vc, V1), (uc, u1), (Pc, P1)))
         level = jnp.where(ok, lev, level)
         done = done | ok
-    return V1, u1, P1, level
+    # not in flux form: what the ends contribute is not separable (reported as NaN)
+    return V1, u1, P1, level, jnp.full(2, jnp.nan, V1.dtype)
 
 
 def advance(state: Particles, eos, bnd: Boundary, dt, scheme: str, order: int, limiter: str):
-    """One LP step of length dt: update (V, u, P), then move x with (u^n + u^{n+1}) / 2."""
+    """One LP step of length dt: update (V, u, P), then move x with (u^n + u^{n+1}) / 2.
+
+    Returns the new state, the order used per particle (-1: even order 0 failed) and the
+    (momentum, energy) that entered through the ends (:func:`boundary_input`; NaN for the
+    pressure form).
+    """
     fn = conservative_step if scheme == "conservative" else pressure_step
-    V1, u1, P1, level = fn(state, eos, bnd, dt, order, limiter)
+    V1, u1, P1, level, binput = fn(state, eos, bnd, dt, order, limiter)
     x1 = state.x + 0.5 * dt * (state.u + u1)
-    return Particles(x1, V1, u1, P1, state.m), level
+    return Particles(x1, V1, u1, P1, state.m), level, binput
 
 
 def stable_dt(state: Particles, eos, bnd: Boundary, cfl):

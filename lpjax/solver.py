@@ -59,13 +59,14 @@ def _finish_tol(t_stop, dtype):
 
 
 def make_step(bnd: Boundary, scheme: str, order: int, limiter: str):
-    """step(state, eos, t, t_stop, cfl) -> (state, t, dt, level): one LP step, dt clamped."""
+    """step(state, eos, t, t_stop, cfl) -> (state, t, dt, level, boundary input): one LP
+    step, dt clamped to land on t_stop."""
 
     def step(state, eos, t, t_stop, cfl):
         dt = jnp.minimum(stable_dt(state, eos, bnd, cfl), t_stop - t)
         dt = jnp.maximum(dt, 0.0)
-        new, level = advance(state, eos, bnd, dt, scheme, order, limiter)
-        return new, t + dt, dt, level
+        new, level, binput = advance(state, eos, bnd, dt, scheme, order, limiter)
+        return new, t + dt, dt, level, binput
 
     return step
 
@@ -79,9 +80,9 @@ def _chunk_fn(bnd: Boundary, scheme: str, order: int, limiter: str, chunk: int):
         tol = _finish_tol(t_stop, t.dtype)
 
         def body(carry, _):
-            state, t, status, fstep, fpart, ffield, k, nlow, nzero, dt_last = carry
+            state, t, status, fstep, fpart, ffield, k, nlow, nzero, dt_last, bin_ = carry
             active = (status == 0) & (t_stop - t > tol)
-            new, t1, dt, level = step(state, eos, t, t_stop, cfl)
+            new, t1, dt, level, binput = step(state, eos, t, t_stop, cfl)
             fin = jnp.stack([jnp.isfinite(getattr(new, f)) for f in FIELDS])  # (4, N)
             nonfinite = ~jnp.all(fin)
             ladder_fail = jnp.any(level < 0)
@@ -98,11 +99,11 @@ def _chunk_fn(bnd: Boundary, scheme: str, order: int, limiter: str, chunk: int):
                      i32(jnp.where(fail, bad_field, ffield)), i32(k + ok),
                      i32(nlow + jnp.where(ok, jnp.sum(level < order), 0)),
                      i32(nzero + jnp.where(ok, jnp.sum(level == 0), 0)),
-                     jnp.where(ok, dt, dt_last))
+                     jnp.where(ok, dt, dt_last), jnp.where(ok, bin_ + binput, bin_))
             return carry, None
 
         i0 = jnp.zeros((), jnp.int32)
-        carry0 = (state, t, i0, i0, i0, i0, i0, i0, i0, jnp.zeros_like(t))
+        carry0 = (state, t, i0, i0, i0, i0, i0, i0, i0, jnp.zeros_like(t), jnp.zeros(2, t.dtype))
         carry, _ = jax.lax.scan(body, carry0, None, length=chunk)
         return carry
 
@@ -148,18 +149,28 @@ def _totals_np(state, eos):
     return {k: float(v) for k, v in totals(state, eos).items()}
 
 
-def conservation_report(initial: dict, final: dict) -> dict:
-    """Absolute and relative change of mass, momentum and energy.
+def conservation_report(initial: dict, final: dict, boundary_input=None) -> dict:
+    """Change of mass, momentum and energy, and their drift once the ends are accounted for.
 
-    Momentum is made relative to sqrt(2 M E), the momentum scale of the run.
+    ``*_change`` is final - initial; ``*_boundary_input`` what walls and open ends put in
+    (forces and their work, summed over the steps; NaN for the pressure form, which has
+    no interface fluxes); ``*_drift`` = change - input, the scheme's own conservation
+    error. Relative values divide by M, E and sqrt(2 M E) (the momentum scale).
     """
     M, E = abs(initial["mass"]), abs(initial["energy"])
     scale = {"mass": M, "energy": E, "momentum": np.sqrt(2 * M * E)}
+    b = {"mass": 0.0, "momentum": float("nan"), "energy": float("nan")}
+    if boundary_input is not None:
+        b["momentum"], b["energy"] = float(boundary_input[0]), float(boundary_input[1])
     rep = {"initial": initial, "final": final}
     for k in initial:
         d = final[k] - initial[k]
+        rel = (lambda v: v / scale[k] if scale[k] > 0 else v)  # noqa: E731
         rep[f"{k}_change"] = d
-        rep[f"{k}_rel_change"] = d / scale[k] if scale[k] > 0 else d
+        rep[f"{k}_rel_change"] = rel(d)
+        rep[f"{k}_boundary_input"] = b[k]
+        rep[f"{k}_drift"] = d - b[k]
+        rep[f"{k}_rel_drift"] = rel(d - b[k])
     return rep
 
 
@@ -195,6 +206,7 @@ def run(problem: Problem, t_end: float, *, order: int = 2, scheme: str = "conser
     init = _totals_np(state, eos)
     t = jnp.asarray(t_start, dtype)
     steps, nlow, nzero = step_start, 0, 0
+    b_in = np.zeros(2)  # momentum and energy that entered through the ends
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -207,7 +219,7 @@ def run(problem: Problem, t_end: float, *, order: int = 2, scheme: str = "conser
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 out = fn(state, eos, t, ts, jnp.asarray(cfl, dtype))
-                state, t_new, status, fstep, fpart, ffield, k, nl, nz, dt_last = out
+                state, t_new, status, fstep, fpart, ffield, k, nl, nz, dt_last, bi = out
                 status = int(status)
                 if status:
                     st = steps + int(fstep) + 1
@@ -216,6 +228,7 @@ def run(problem: Problem, t_end: float, *, order: int = 2, scheme: str = "conser
                     raise NonPhysicalStateError(st, float(t_new), int(fpart),
                                                 "V <= 0 or P below the EOS floor")
                 steps += int(k)
+                b_in += np.asarray(bi, float)
                 nlow += int(nl)
                 nzero += int(nz)
                 if int(k) == 0 and float(ts - t_new) > float(_finish_tol(ts, dtype)):
@@ -235,7 +248,7 @@ def run(problem: Problem, t_end: float, *, order: int = 2, scheme: str = "conser
         if bar is not None:
             bar.close()
     wall = _time.perf_counter() - w0
-    cons = conservation_report(init, _totals_np(state, eos))
+    cons = conservation_report(init, _totals_np(state, eos), b_in)
     return Result(state, eos, problem, float(t), steps, cons,
                   {"particle_steps_below_order": nlow, "particle_steps_order0": nzero},
                   wall, snaps)
@@ -255,7 +268,7 @@ def rollout(state: Particles, eos, bnd: Boundary, t_end, n_steps: int, *, order:
 
     def body(carry, _):
         s, t = carry
-        s1, t1, _, _ = step(s, eos, t, t_end, cfl)
+        s1, t1, _, _, _ = step(s, eos, t, t_end, cfl)
         return (s1, t1), None
 
     if checkpoint:

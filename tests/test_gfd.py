@@ -89,3 +89,28 @@ def test_vmapped_operators_match_a_plain_loop():
 def test_bad_order_is_refused():
     with pytest.raises(ValueError, match="order must be 1 or 2"):
         gfd.operator(jnp.ones((3, 1)), jnp.ones(3, bool), 3)
+
+
+@pytest.mark.parametrize("dim,order", [(1, 2), (2, 1), (2, 2), (3, 2)])
+def test_operator_matches_numpy_weighted_lstsq(dim, order):
+    """The hand-written QR path against numpy's least-squares solve (the slow exact twin)."""
+    rng = np.random.default_rng(10 + dim)
+    p = gfd.n_unknowns(dim, order)
+    k = p + 5
+    d = rng.uniform(-1, 1, size=(k, dim)) * 1e-2
+    w = rng.uniform(0.2, 1.0, size=k)
+    C, ok = gfd.operator(jnp.asarray(d), jnp.ones(k, bool), order, jnp.asarray(w))
+    A = np.asarray(gfd.monomials(jnp.asarray(d), order))
+    sw = np.sqrt(w)
+    ref = np.linalg.pinv(A * sw[:, None]) * sw[None, :]
+    assert bool(ok)
+    np.testing.assert_allclose(np.asarray(C), ref, rtol=1e-8, atol=1e-8 * np.abs(ref).max())
+
+
+def test_small_qr_is_a_qr_factorisation():
+    rng = np.random.default_rng(5)
+    A = jnp.asarray(rng.normal(size=(12, 9)))
+    Q, R = gfd.small_qr(A)
+    np.testing.assert_allclose(np.asarray(Q @ R), np.asarray(A), atol=1e-12)
+    np.testing.assert_allclose(np.asarray(Q.T @ Q), np.eye(9), atol=1e-12)
+    assert np.allclose(np.tril(np.asarray(R), -1), 0)

@@ -25,7 +25,7 @@ def _random_periodic(n=24, seed=0):
 def test_first_order_conservative_step_matches_hand_computation():
     s, eos, bnd = _random_periodic()
     dt = 0.3 * float(scheme1d.stable_dt(s, eos, bnd, 1.0))
-    new, level = scheme1d.advance(s, eos, bnd, dt, "conservative", 1, "extremum")
+    new, level, _ = scheme1d.advance(s, eos, bnd, dt, "conservative", 1, "extremum")
     x, V, u, P, m = (np.asarray(a) for a in (s.x, s.V, s.u, s.P, s.m))
     g, n = 1.4, len(x)
     rho, c = 1 / V, np.sqrt(g * P * V)
@@ -54,7 +54,7 @@ def test_first_order_pressure_form_matches_the_published_equations():
     """V_t, u_t, P_t of the first-order LP scheme (seminar slide 'Upwinding ... 1st order')."""
     s, eos, bnd = _random_periodic(seed=1)
     dt = 0.2 * float(scheme1d.stable_dt(s, eos, bnd, 1.0))
-    new, _ = scheme1d.advance(s, eos, bnd, dt, "pressure", 1, "extremum")
+    new, _, _ = scheme1d.advance(s, eos, bnd, dt, "pressure", 1, "extremum")
     x, V, u, P = (np.asarray(a) for a in (s.x, s.V, s.u, s.P))
     n = len(x)
     K = 1.4 * P / V  # (c / V)^2
@@ -101,7 +101,7 @@ def test_fallback_ladder_keeps_particles_physical():
     p = lpjax.riemann_problem((1, 0, 1000), (1, 0, 0.01), n=100)
     s, eos, bnd = p.state, p.eos, p.boundary
     dt = 5 * float(scheme1d.stable_dt(s, eos, bnd, 1.0))
-    V1, u1, P1, level = scheme1d.conservative_step(s, eos, bnd, dt, 2, "extremum")
+    V1, u1, P1, level, _ = scheme1d.conservative_step(s, eos, bnd, dt, 2, "extremum")
     level = np.asarray(level)
     assert np.any(level < 2)
     ok = level >= 0
@@ -114,3 +114,15 @@ def test_float32_run_stays_float32_and_close_to_float64():
     r64, r32 = lpjax.run(p64, 0.2), lpjax.run(p32, 0.2)
     assert r32.state.P.dtype == jnp.float32
     assert np.max(np.abs(r32.rho - r64.rho)) < 1e-3
+
+
+@pytest.mark.parametrize("bnd", [("wall", "wall"), ("outflow", "outflow"), ("wall", "vacuum")])
+def test_boundary_input_accounts_for_every_change(bnd):
+    """With walls and open ends momentum and energy change; all of it is what the ends put
+    in, so the drift of the conservative scheme stays at round-off."""
+    p = lpjax.riemann_problem((1, 0.5, 1), (0.125, -0.3, 0.1), n=100, boundary=bnd)
+    r = lpjax.run(p, 0.3)
+    c = r.conservation
+    assert abs(c["momentum_rel_change"]) > 1e-3
+    assert abs(c["momentum_rel_drift"]) < 1e-12
+    assert abs(c["energy_rel_drift"]) < 1e-12
