@@ -1,0 +1,146 @@
+"""Fixed-capacity neighbour sets from jax-md cell lists (2D and 3D).
+
+jax-md's Dense neighbour list is allocated outside jit (it sizes its buffers from the
+positions) and updated inside; every update carries overflow flags. The rules lpjax adds
+(issue "2D and 3D LP solver"; jax-md issues #165, #195):
+
+- Nothing is dropped silently: :func:`check` raises :class:`NeighbourOverflow` on the host
+  whenever a buffer overflowed; the caller reallocates from the state before the chunk
+  and redoes it (:func:`reallocate`).
+- No silent fall back to all pairs: jax-md quietly builds an O(N^2) candidate list when the
+  box is under three cells wide; :func:`allocate` refuses that unless ``allow_all_pairs``
+  is set, and says so.
+- The cutoff covers the largest search radius (r_i follows the specific volume,
+  :func:`follow_volume`), with a skin so that lists are rebuilt rarely; when a radius
+  outgrows the cutoff or a particle leaves the cell-list box, :func:`check` says so and
+  the set is reallocated.
+"""
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jax_md import partition, space
+
+
+class NeighbourOverflow(RuntimeError):
+    """A fixed-capacity neighbour buffer overflowed, or radii / positions outgrew it."""
+
+
+class NeighbourSet(eqx.Module):
+    """The jax-md list plus its static description; ``idx`` is (N, M), padding index N.
+
+    A pytree whose only leaves are the list's arrays, so it passes through ``jit``.
+    """
+
+    nbrs: object  # jax_md.partition.NeighborList
+    fn: object = eqx.field(static=True)  # jax_md neighbour_list_fn
+    origin: tuple = eqx.field(static=True)  # lower corner of the cell-list box
+    box: tuple = eqx.field(static=True)  # box size per axis
+    cutoff: float = eqx.field(static=True)  # largest radius the list covers (without skin)
+    skin: float = eqx.field(static=True)
+    periodic: bool = eqx.field(static=True)
+    capacity_multiplier: float = eqx.field(static=True)
+
+    @property
+    def idx(self):
+        return self.nbrs.idx
+
+
+def follow_volume(r, V_new, V_old, dim: int):
+    """Search radius that follows the specific volume: r (V_new / V_old)^(1/d) (seminar,
+    "Octree Neighbour Search & Variable Neighbour Search")."""
+    return r * (V_new / V_old) ** (1.0 / dim)
+
+
+def allocate(x, radius, *, skin: float = 0.25, capacity_multiplier: float = 1.5,
+             box=None, periodic: bool = False, allow_all_pairs: bool = False,
+             margin: float = 0.5) -> NeighbourSet:
+    """Allocate a neighbour set whose cutoff covers max(radius).
+
+    Args:
+        x: positions (N, d), d = 2 or 3.
+        radius: per-particle search radii (N,) (or a scalar).
+        skin: extra distance, as a fraction of the cutoff, before a rebuild is needed.
+        capacity_multiplier: head room of the per-particle buffer (>= 1.25 as jax-sph).
+        box: periodic box size (required when ``periodic``); else the cell-list box is the
+            particles' bounding box grown by ``margin`` cutoffs on each side.
+        allow_all_pairs: accept the O(N^2) candidate list when the box is under three
+            cells wide (otherwise a ValueError says so).
+    """
+    x = jnp.asarray(x)
+    N, dim = x.shape
+    if dim not in (2, 3):
+        raise ValueError(f"neighbour sets are for 2D and 3D positions; got dimension {dim}")
+    if capacity_multiplier < 1.25:
+        raise ValueError(f"capacity_multiplier must be >= 1.25; got {capacity_multiplier}")
+    r = np.broadcast_to(np.asarray(radius, float), (N,))
+    if not np.all(np.isfinite(r)) or np.any(r <= 0):
+        raise ValueError("search radii must be finite and > 0")
+    cutoff = float(r.max())
+    reach = cutoff * (1.0 + skin)
+    xh = np.asarray(x, float)
+    if periodic:
+        if box is None:
+            raise ValueError("a periodic neighbour set needs the box size")
+        boxv = np.broadcast_to(np.asarray(box, float), (dim,)).copy()
+        origin = np.zeros(dim)
+        displacement, _ = space.periodic(jnp.asarray(boxv, x.dtype))
+    else:
+        origin = xh.min(axis=0) - margin * reach
+        boxv = xh.max(axis=0) + margin * reach - origin
+        boxv = np.maximum(boxv, 3.5 * reach)  # a box of at least three cells
+        displacement, _ = space.free()
+    if not np.all(reach < boxv / 3.0) and not allow_all_pairs:
+        raise ValueError(
+            f"box {boxv.tolist()} is under three cells of {reach:.4g} wide: jax-md would fall "
+            "back to an O(N^2) all-pairs list; pass allow_all_pairs=True to accept it")
+    fn = partition.neighbor_list(displacement, jnp.asarray(boxv, x.dtype), cutoff, dr_threshold=skin * cutoff,
+                                 capacity_multiplier=capacity_multiplier, format=partition.Dense,
+                                 disable_cell_list=False)
+    nbrs = fn.allocate(_shift(x, origin, periodic))
+    return NeighbourSet(nbrs, fn, tuple(map(float, origin)), tuple(map(float, boxv)), cutoff, skin,
+                        periodic, float(capacity_multiplier))
+
+
+def _shift(x, origin, periodic):
+    return x if periodic else x - jnp.asarray(origin, x.dtype)
+
+
+def update(nset: NeighbourSet, x) -> NeighbourSet:
+    """Update inside jit (no reallocation); overflow shows in :func:`check`."""
+    return eqx.tree_at(lambda s: s.nbrs, nset, nset.nbrs.update(_shift(x, nset.origin, nset.periodic)))
+
+
+def check(nset: NeighbourSet, x=None, radius=None) -> None:
+    """Host check after a chunk: raise NeighbourOverflow naming what outgrew its buffer."""
+    if bool(nset.nbrs.did_buffer_overflow):
+        raise NeighbourOverflow("neighbour buffer overflowed (a particle has more neighbours "
+                                "than the capacity allocated): reallocate")
+    if radius is not None and float(jnp.max(radius)) > nset.cutoff:
+        raise NeighbourOverflow(f"a search radius ({float(jnp.max(radius)):.4g}) outgrew the "
+                                f"list's cutoff ({nset.cutoff:.4g}): reallocate")
+    if x is not None and not nset.periodic:
+        xs = np.asarray(x) - np.asarray(nset.origin)
+        if np.any(xs < 0) or np.any(xs >= np.asarray(nset.box)):
+            raise NeighbourOverflow("a particle left the cell-list box: reallocate")
+
+
+def reallocate(nset: NeighbourSet, x, radius) -> NeighbourSet:
+    """A new set for positions x and radii, with the same skin, head room and periodicity."""
+    return allocate(x, radius, skin=nset.skin, capacity_multiplier=nset.capacity_multiplier,
+                    box=nset.box if nset.periodic else None, periodic=nset.periodic)
+
+
+def offsets(nset: NeighbourSet, x):
+    """Candidate offsets x_j - x_i (N, M, d), minimum-image in a periodic box, and the
+    (N, M) validity mask (False for padding)."""
+    idx = nset.idx
+    N = x.shape[0]
+    valid = idx < N
+    j = jnp.where(valid, idx, 0)
+    d = x[j] - x[:, None, :]
+    if nset.periodic:
+        L = jnp.asarray(nset.box, x.dtype)
+        d = d - L * jnp.round(d / L)
+    return jnp.where(valid[..., None], d, 0.0), valid

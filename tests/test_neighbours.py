@@ -1,0 +1,133 @@
+"""Cell-list neighbour sets against all pairs; overflow and fall-back are never silent;
+one-sided stencils against a plain loop; GFD on disordered particles against SPH."""
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from lpjax import gfd, neighbours, stencil
+
+
+def _jittered(n, dim, jitter=0.2, seed=0):
+    h = 1.0 / n
+    g = np.stack(np.meshgrid(*[(np.arange(n) + 0.5) * h] * dim, indexing="ij"), -1).reshape(-1, dim)
+    rng = np.random.default_rng(seed)
+    return g + jitter * h * rng.uniform(-1, 1, g.shape), h
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, False), (2, True), (3, False)])
+def test_cell_list_finds_every_pair_that_all_pairs_finds(dim, periodic):
+    x, h = _jittered(12 if dim == 2 else 7, dim)
+    r = 2.1 * h
+    ns = neighbours.allocate(jnp.asarray(x), r, box=1.0 if periodic else None, periodic=periodic)
+    neighbours.check(ns, x, jnp.full(len(x), r))
+    d, valid = neighbours.offsets(ns, jnp.asarray(x))
+    for i in range(len(x)):
+        dd = x - x[i]
+        if periodic:
+            dd -= np.round(dd)
+        want = set(np.where((np.sum(dd**2, 1) <= r * r) & (np.arange(len(x)) != i))[0])
+        idx = np.asarray(ns.idx[i])
+        got = set(idx[idx < len(x)])
+        assert want <= got, f"particle {i} misses {want - got}"
+
+
+def test_overflow_is_reported_and_reallocation_fixes_it():
+    x, h = _jittered(12, 2)
+    r = 1.6 * h
+    ns = neighbours.allocate(jnp.asarray(x), r)
+    upd = jax.jit(neighbours.update)
+    squeezed = 0.5 + 0.45 * (x - 0.5)  # twice as many neighbours within r
+    ns2 = upd(ns, jnp.asarray(squeezed))
+    with pytest.raises(neighbours.NeighbourOverflow, match="overflowed"):
+        neighbours.check(ns2)
+    ns3 = neighbours.reallocate(ns, jnp.asarray(squeezed), r)
+    neighbours.check(ns3, squeezed)
+
+
+def test_radius_growth_and_leaving_the_box_are_reported():
+    x, h = _jittered(12, 2)
+    ns = neighbours.allocate(jnp.asarray(x), 1.5 * h)
+    with pytest.raises(neighbours.NeighbourOverflow, match="outgrew the list's cutoff"):
+        neighbours.check(ns, radius=jnp.full(len(x), 3 * h))
+    with pytest.raises(neighbours.NeighbourOverflow, match="left the cell-list box"):
+        neighbours.check(ns, x=x * 3.0)
+    np.testing.assert_allclose(float(neighbours.follow_volume(2.0, 8.0, 1.0, 3)), 4.0)
+
+
+def test_no_silent_fall_back_to_all_pairs():
+    x, h = _jittered(6, 2)
+    with pytest.raises(ValueError, match="all-pairs"):
+        neighbours.allocate(jnp.asarray(x), 0.3, box=1.0, periodic=True)
+    neighbours.allocate(jnp.asarray(x), 0.3, box=1.0, periodic=True, allow_all_pairs=True)
+
+
+def _stencils(x, h, axis, side, k, box=None):
+    ns = neighbours.allocate(jnp.asarray(x), 3.0 * h, box=box, periodic=box is not None)
+    d, valid = neighbours.offsets(ns, jnp.asarray(x))
+    st = stencil.one_sided(ns.idx, d, valid, jnp.full(len(x), 3.0 * h), axis, side, k)
+    return stencil.with_offsets(st, jnp.asarray(x), box), np.asarray(ns.idx), np.asarray(d)
+
+
+@pytest.mark.parametrize("axis,side", [(0, 1), (0, -1), (1, 1)])
+def test_one_sided_stencil_matches_a_plain_loop(axis, side):
+    x, h = _jittered(14, 2, seed=3)
+    k = 6
+    st, cidx, cd = _stencils(x, h, axis, side, k, box=1.0)
+    for i in range(0, len(x), 7):
+        rows = []
+        for j, dj in zip(cidx[i], cd[i]):
+            if j >= len(x):
+                continue
+            da, dt = side * dj[axis], abs(dj[1 - axis])
+            if da > 0 and 5 * da >= dt and dj @ dj <= (3 * h) ** 2:
+                rows.append((dj @ dj, int(j), dj[1 - axis] < 0))
+        want = set()
+        for g in (False, True):
+            want |= {j for _, j, gg in sorted(r for r in rows if r[2] == g)[: k // 2]}
+        got = set(np.asarray(st.idx[i])[np.asarray(st.mask[i])])
+        assert got == want
+        assert np.all(side * np.asarray(st.d[i])[np.asarray(st.mask[i]), axis] > 0)
+
+
+def _cubic_grad(d, h):
+    """Gradient of the 2D cubic spline kernel W(|d|), d = x_i - x_j, with respect to x_i."""
+    r = np.linalg.norm(d, axis=-1)
+    q = r / h
+    sigma = 10 / (7 * np.pi * h * h)
+    dw = np.where(q < 1, -3 * q + 2.25 * q * q, np.where(q < 2, -0.75 * (2 - q) ** 2, 0.0)) * sigma / h
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(r[..., None] > 0, dw[..., None] * d / r[..., None], 0.0)
+
+
+def test_disorder_gfd_converges_sph_does_not():
+    """On a lattice jittered by 20% of the spacing, the one-sided second-order GFD gradient
+    of a smooth field converges at second order; the SPH kernel gradient (form [1] of
+    the seminar) does not converge (issue 'disorder' case)."""
+    f = lambda p: np.sin(2 * np.pi * p[..., 0]) * np.cos(2 * np.pi * p[..., 1])  # noqa: E731
+    fx = lambda p: 2 * np.pi * np.cos(2 * np.pi * p[..., 0]) * np.cos(2 * np.pi * p[..., 1])  # noqa: E731
+    ns_, eg, es = [16, 32, 64], [], []
+    for n in ns_:
+        x, h = _jittered(n, 2, seed=n)
+        st, cidx, cd = _stencils(x, h, 0, 1, 12, box=1.0)
+        C, ok = gfd.operators(st.d, st.mask, 2)
+        assert bool(jnp.all(ok))
+        fv = f(x)
+        df = np.where(np.asarray(st.mask), fv[np.asarray(st.idx)] - fv[:, None], 0.0)
+        gx = np.einsum("nk,nk->n", np.asarray(C[:, 0, :]), df)
+        eg.append(np.sqrt(np.mean((gx - fx(x)) ** 2)))
+        # SPH gradient with h_sph = 1.3 dx over the same candidates (mass/rho = dx^2)
+        hs = 1.3 * h
+        valid = cidx < len(x)
+        dW = _cubic_grad(np.where(valid[..., None], -cd, 0.0), hs)  # x_i - x_j = -d
+        dW = np.where(valid[..., None], dW, 0.0)
+        fj = np.where(valid, fv[np.where(valid, cidx, 0)], 0.0)
+        sx = np.sum(h * h * (fj - fv[:, None]) * dW[..., 0], axis=1)
+        es.append(np.sqrt(np.mean((sx - fx(x)) ** 2)))
+    o_gfd = -np.polyfit(np.log(ns_), np.log(eg), 1)[0]
+    o_sph = -np.polyfit(np.log(ns_), np.log(es), 1)[0]
+    assert o_gfd > 1.8, (eg, o_gfd)
+    assert o_sph < 0.5 and es[-2] / es[-1] < 1.2, (es, o_sph)  # stalls at O(1) error
+    assert es[-1] > 5 * eg[-1]
