@@ -1,6 +1,5 @@
 """Cell-list neighbour sets against all pairs; overflow and fall-back are never silent;
 one-sided stencils against a plain loop; GFD on disordered particles against SPH."""
-import itertools
 
 import jax
 import jax.numpy as jnp
