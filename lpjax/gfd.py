@@ -20,6 +20,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
+from .eos import safe_sqrt
+
 
 def n_unknowns(dim: int, order: int) -> int:
     if order == 1:
@@ -62,11 +64,11 @@ def operator(d, mask, order: int, weights=None, rcond: float = 1e-8):
         False for a rank-deficient or badly conditioned stencil.
     """
     k, dim = d.shape
-    dist = _safe_sqrt(jnp.sum(jnp.where(mask[:, None], d, 0.0) ** 2, axis=-1))
+    dist = safe_sqrt(jnp.sum(jnp.where(mask[:, None], d, 0.0) ** 2, axis=-1))
     scale = jnp.max(jnp.where(mask, dist, 0.0))
     scale = jnp.where(scale > 0, scale, 1.0)
     w = jnp.where(mask, 1.0 if weights is None else weights, 0.0)
-    sw = _safe_sqrt(w)
+    sw = safe_sqrt(w)
     A = monomials(d / scale, order) * sw[:, None]
     Q, R = small_qr(A)
     diag = jnp.abs(jnp.diagonal(R))
@@ -75,11 +77,6 @@ def operator(d, mask, order: int, weights=None, rcond: float = 1e-8):
     powers = jnp.array([1] * dim + ([2] * (n_unknowns(dim, 2) - dim) if order == 2 else []))
     C = Cs / scale ** powers[:, None]
     return C, ok
-
-
-def _safe_sqrt(x):
-    pos = x > 0
-    return jnp.where(pos, jnp.sqrt(jnp.where(pos, x, 1.0)), 0.0)
 
 
 def small_qr(A):

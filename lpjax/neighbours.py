@@ -132,6 +132,12 @@ def reallocate(nset: NeighbourSet, x, radius) -> NeighbourSet:
                     box=nset.box if nset.periodic else None, periodic=nset.periodic)
 
 
+def minimum_image(d, box):
+    """Offsets d wrapped to the nearest periodic image in a box of size ``box``."""
+    L = jnp.asarray(box, d.dtype)
+    return d - L * jnp.round(d / L)
+
+
 def offsets(nset: NeighbourSet, x):
     """Candidate offsets x_j - x_i (N, M, d), minimum-image in a periodic box, and the
     (N, M) validity mask (False for padding)."""
@@ -141,6 +147,5 @@ def offsets(nset: NeighbourSet, x):
     j = jnp.where(valid, idx, 0)
     d = x[j] - x[:, None, :]
     if nset.periodic:
-        L = jnp.asarray(nset.box, x.dtype)
-        d = d - L * jnp.round(d / L)
+        d = minimum_image(d, nset.box)
     return jnp.where(valid[..., None], d, 0.0), valid

@@ -48,6 +48,7 @@ from .boundary import KINDS as BOUNDARY_KINDS
 from .config import Choice, ConfigError, Required, dump_config, load_config, set_by_dotted, validate
 from .problems import LAYOUTS, MIN_PARTICLES, Problem
 from .riemann_exact import ExactRiemannSolver, Side
+from .verify import l1_density_error
 
 __all__ = [
     "SCHEMA", "KINDS", "CONFIG_DIR", "resolve", "load_case", "build_problem", "output_times",
@@ -203,14 +204,17 @@ def _check_scene(s: dict) -> None:
         s["amplitude"] = amp
 
 
+def _count(what: str, v) -> None:
+    """Raise unless v is an integer >= 1 (bools refused), naming the key."""
+    if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+        raise ConfigError(f"{what} must be an integer >= 1; got {v!r}")
+
+
 def _check_numerics(nm: dict) -> None:
     cfl = _number("numerics.cfl", nm["cfl"])
     if not 0 < cfl <= 1:
         raise ConfigError(f"numerics.cfl (CFL number) must lie in (0, 1]; got {cfl!r}")
-    ch = nm["chunk"]
-    if isinstance(ch, bool) or not isinstance(ch, int) or ch < 1:
-        raise ConfigError(f"numerics.chunk (steps per compiled scan) must be an integer >= 1; "
-                          f"got {ch!r}")
+    _count("numerics.chunk (steps per compiled scan)", nm["chunk"])
 
 
 def _check_output(out: dict) -> None:
@@ -220,10 +224,7 @@ def _check_output(out: dict) -> None:
     if name is not None and (not isinstance(name, str) or not name or "/" in name
                              or "\\" in name or name in (".", "..")):
         raise ConfigError(f"output.name must be a plain directory name (no '/'); got {name!r}")
-    k = out["snapshots"]
-    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-        raise ConfigError(f"output.snapshots (number of output times) must be an integer >= 1; "
-                          f"got {k!r}")
+    _count("output.snapshots (number of output times)", out["snapshots"])
 
 
 def resolve(cfg: Mapping) -> dict:
@@ -438,7 +439,7 @@ def headline(cfg: Mapping, problem: Problem, result, exact=None) -> dict:
         x, rho, m = result.x, result.rho, result.m
         inside = (x > lo) & (x < hi)
         rho_e = np.asarray(fn(x[inside])[0])
-        l1 = float(np.sum(np.abs(rho[inside] - rho_e) * m[inside] / rho[inside]))
+        l1 = l1_density_error(rho[inside], rho_e, m[inside])
         frac = float(np.sum(m[inside]) / np.sum(m))
     c = result.conservation
     return {

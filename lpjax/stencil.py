@@ -15,6 +15,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from .neighbours import minimum_image
+
 CONE = 5.0
 
 
@@ -73,6 +75,5 @@ def with_offsets(st: Stencil, x, box=None) -> Stencil:
     """Fill the offsets x_j - x_i of a stencil (minimum image in a periodic box)."""
     d = x[st.idx] - x[:, None, :]
     if box is not None:
-        L = jnp.asarray(box, x.dtype)
-        d = d - L * jnp.round(d / L)
+        d = minimum_image(d, box)
     return st._replace(d=jnp.where(st.mask[..., None], d, 0.0))

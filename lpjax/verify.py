@@ -26,9 +26,14 @@ def fitted_order(n, errors) -> float:
     return float(-np.polyfit(np.log(n), np.log(e), 1)[0])
 
 
-def l1_error(result, exact_rho):
+def l1_density_error(rho, exact_rho, m):
     """L1 norm sum_i |rho_i - rho_exact(x_i)| w_i, w_i = m_i / rho_i the cell width."""
-    return float(np.sum(np.abs(result.rho - exact_rho) * result.m / result.rho))
+    return float(np.sum(np.abs(rho - exact_rho) * m / rho))
+
+
+def l1_error(result, exact_rho):
+    """:func:`l1_density_error` of a run's final state."""
+    return l1_density_error(result.rho, exact_rho, result.m)
 
 
 def _plot(path, title, series, profile=None):
