@@ -11,11 +11,14 @@ import jax.numpy as jnp
 
 
 class Particles(eqx.Module):
-    """A named pytree of per-particle arrays, shape (N,) in 1D.
+    """A named pytree of per-particle arrays.
 
     Attributes:
-        x: positions.  V: specific volume (1/rho).  u: velocity.  P: pressure.
-        m: mass (constant in time).
+        x: positions, (N,) in 1D or (N, d) in d = 2, 3 dimensions.
+        V: specific volume (1/rho), (N,).
+        u: velocity, shaped like x.
+        P: pressure, (N,).
+        m: mass (constant in time), (N,).
     """
 
     x: jnp.ndarray
@@ -34,6 +37,15 @@ class Particles(eqx.Module):
         return self.m * self.V
 
     @property
+    def volume(self):
+        """Particle volume m V (a width in 1D, an area in 2D)."""
+        return self.m * self.V
+
+    @property
+    def dim(self) -> int:
+        return 1 if self.x.ndim == 1 else self.x.shape[1]
+
+    @property
     def n(self) -> int:
         return self.x.shape[0]
 
@@ -42,10 +54,16 @@ class Particles(eqx.Module):
 
 
 def totals(state: Particles, eos) -> dict:
-    """Mass, momentum and total energy sum_i m_i (e_i + u_i^2 / 2)."""
+    """Mass, momentum (per axis in 2D/3D) and total energy sum_i m_i (e_i + |u_i|^2 / 2)."""
     e = eos.internal_energy(state.P, state.V)
-    return {
-        "mass": jnp.sum(state.m),
-        "momentum": jnp.sum(state.m * state.u),
-        "energy": jnp.sum(state.m * (e + 0.5 * state.u**2)),
-    }
+    if state.u.ndim == 1:
+        return {
+            "mass": jnp.sum(state.m),
+            "momentum": jnp.sum(state.m * state.u),
+            "energy": jnp.sum(state.m * (e + 0.5 * state.u**2)),
+        }
+    out = {"mass": jnp.sum(state.m)}
+    for a, name in zip(range(state.dim), "xyz"):
+        out[f"momentum_{name}"] = jnp.sum(state.m * state.u[:, a])
+    out["energy"] = jnp.sum(state.m * (e + 0.5 * jnp.sum(state.u**2, axis=-1)))
+    return out

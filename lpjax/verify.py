@@ -300,3 +300,9 @@ def run_case(name: str, output_dir="runs/verify", quick: bool = False) -> dict:
     Path(output_dir, f"{name}.json").write_text(json.dumps(res, indent=1))
     print(json.dumps(res))
     return res
+
+
+from .verify_nd import CASES_ND, QUICK_ND  # noqa: E402  (2D/3D cases, same form)
+
+CASES.update(CASES_ND)
+QUICK.update(QUICK_ND)

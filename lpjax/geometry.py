@@ -1,0 +1,159 @@
+"""Least-squares geometry of a particle's neighbourhood: free-surface ghosts, the
+linear GFD fit matrix and the pair "areas" that make the LP fluxes conservative.
+
+Linear GFD fit (lp-method.md, "Derivatives"): around particle i with pair offsets d_ij
+and weights w_ij, the gradient of a field f is
+
+    grad f_i = G_i^{-1} sum_j w_ij d_ij (f_j - f_i),     G_i = sum_j w_ij d_ij d_ij^T,
+
+exact for linear fields. Writing the volume integral of a gradient with these
+coefficients and symmetrising it gives pair vectors (the least-squares "effective faces"
+of meshless finite volumes: Lanson & Vila, SIAM J. Numer. Anal. 46 (2008) 1912; Hopkins,
+MNRAS 450 (2015) 53)
+
+    A_ij = w_ij (Vol_i G_i^{-1} + Vol_j G_j^{-1}) d_ij = -A_ji,
+
+with sum_j A_ij (d_ij / 2)^T = Vol_i I (a linear field's flux sums to its gradient times the
+volume). Antisymmetry makes every pair flux telescope: mass, momentum and energy are
+conserved to round-off. On a lattice with nearest neighbours A_ij is the face between i
+and j (area h^(d-1)).
+
+Free surfaces (lp-method.md, "Free surfaces"): the neighbourhood is split into sectors
+(2D: eight of 45 degrees; 3D: the 14 directions of the cube's faces and corners); a sector
+with no pair gets a vacuum ghost row one local spacing h_i = Vol_i^(1/d) into it. Ghost
+rows complete G_i, and each ghost is a face A_ig = 2 w_ig Vol_i G_i^{-1} d_ig through which
+the particle meets vacuum (pressure 0, its own velocity: the seminar's vacuum ghost).
+An isolated particle is all ghosts; collinear particles in 2D get ghosts on both sides of
+their line, so G_i stays invertible. A G_i that is still badly conditioned is flagged
+(``ill``), counted by the solver, and its particle falls back to first order.
+"""
+from __future__ import annotations
+
+import itertools
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+
+from .pairs import Pairs, wendland
+
+COND_TOL = 1e-6  # det(G) / (tr G / d)^d below this: badly conditioned
+
+
+def sector_directions(dim: int) -> np.ndarray:
+    """Unit vectors of the sectors: 2D eight at 45 degrees, 3D 14 (faces and corners)."""
+    if dim == 2:
+        a = np.arange(8) * np.pi / 4
+        return np.stack([np.cos(a), np.sin(a)], axis=1)
+    if dim == 3:
+        faces = [s * np.eye(3)[k] for k in range(3) for s in (1.0, -1.0)]
+        corners = [np.array(c) / np.sqrt(3.0) for c in itertools.product((1.0, -1.0), repeat=3)]
+        return np.array(faces + corners)
+    raise ValueError(f"sectors are defined in 2D and 3D; got dimension {dim}")
+
+
+class Geometry(NamedTuple):
+    Ginv: jnp.ndarray  # (N, d, d) inverse of the fit matrix (0 where ill)
+    E: jnp.ndarray  # (N, d, d) Vol_i G_i^{-1}
+    ill: jnp.ndarray  # (N,) badly conditioned fit
+    ghost: jnp.ndarray  # (N, S) empty sector that holds a vacuum ghost
+    ghost_d: jnp.ndarray  # (N, S, d) ghost offsets
+    ghost_w: jnp.ndarray  # (N, S) ghost weights (0 where no ghost)
+
+    @property
+    def surface(self):
+        return jnp.any(self.ghost, axis=1)
+
+
+def _inverse(G):
+    """Inverse of small symmetric matrices (N, d, d) by cofactors, with a conditioning
+    measure det / (tr / d)^d (1 for a multiple of I, 0 for a singular matrix)."""
+    d = G.shape[-1]
+    if d == 2:
+        a, b, c = G[:, 0, 0], G[:, 0, 1], G[:, 1, 1]
+        det = a * c - b * b
+        adj = jnp.stack([jnp.stack([c, -b], -1), jnp.stack([-b, a], -1)], -2)
+    else:
+        cof = [[None] * 3 for _ in range(3)]
+        for r in range(3):
+            for s in range(3):
+                r1, r2 = [k for k in range(3) if k != r]
+                s1, s2 = [k for k in range(3) if k != s]
+                cof[r][s] = (-1) ** (r + s) * (G[:, r1, s1] * G[:, r2, s2] - G[:, r1, s2] * G[:, r2, s1])
+        det = G[:, 0, 0] * cof[0][0] + G[:, 0, 1] * cof[0][1] + G[:, 0, 2] * cof[0][2]
+        adj = jnp.stack([jnp.stack([cof[s][r] for s in range(3)], -1) for r in range(3)], -2)
+    tr = jnp.trace(G, axis1=-2, axis2=-1) / d
+    scale = jnp.where(tr > 0, tr, 1.0) ** d
+    ok = (det > COND_TOL * scale) & (tr > 0)
+    inv = jnp.where(ok[:, None, None], adj / jnp.where(ok, det, 1.0)[:, None, None], 0.0)
+    return inv, ~ok
+
+
+def build(pairs: Pairs, volume, radius, surfaces: bool = True) -> Geometry:
+    """Ghosts in empty sectors (when ``surfaces``), G_i and its inverse for every particle."""
+    N, K, dim = pairs.d.shape
+    w, d = pairs.w, pairs.d
+    G = jnp.einsum("nk,nka,nkb->nab", w, d, d)
+    dirs = jnp.asarray(sector_directions(dim), d.dtype)  # (S, d)
+    S = dirs.shape[0]
+    h = volume ** (1.0 / dim)
+    if surfaces:
+        sec = jnp.argmax(jnp.einsum("nka,sa->nks", d, dirs), axis=-1)  # nearest direction
+        occupied = jnp.any(pairs.mask[..., None] & (w[..., None] > 0)
+                           & (sec[..., None] == jnp.arange(S)), axis=1)
+        ghost = ~occupied
+        ghost_d = h[:, None, None] * dirs[None]
+        ghost_w = jnp.where(ghost, wendland(h / radius)[:, None], 0.0)
+        G = G + jnp.einsum("ns,nsa,nsb->nab", ghost_w, ghost_d, ghost_d)
+    else:
+        ghost = jnp.zeros((N, S), bool)
+        ghost_d = jnp.zeros((N, S, dim), d.dtype)
+        ghost_w = jnp.zeros((N, S), d.dtype)
+    Ginv, ill = _inverse(G)
+    return Geometry(Ginv, volume[:, None, None] * Ginv, ill, ghost, ghost_d, ghost_w)
+
+
+def pair_area(pairs: Pairs, geo: Geometry, axis: int):
+    """The ``axis`` component of A_ij = w_ij (E_i + E_j) d_ij, (N, K); exactly -A_ji."""
+    Ea = geo.E[:, axis, :]  # (N, d)
+    Esum = Ea[:, None, :] + Ea[pairs.j]
+    return pairs.w * jnp.sum(Esum * pairs.d, axis=-1)
+
+
+def ghost_area(geo: Geometry, axis: int):
+    """The ``axis`` component of the vacuum faces A_ig = 2 w_ig E_i d_ig, (N, S)."""
+    return 2.0 * geo.ghost_w * jnp.einsum("nb,nsb->ns", geo.E[:, axis, :], geo.ghost_d)
+
+
+def gradient(pairs: Pairs, geo: Geometry, f):
+    """Linear GFD gradient of fields f (N,) or (N, F): (N, d) or (N, d, F)."""
+    df = f[pairs.j] - f[:, None] if f.ndim == 1 else f[pairs.j] - f[:, None, :]
+    if f.ndim == 1:
+        rhs = jnp.einsum("nk,nka,nk->na", pairs.w, pairs.d, df)
+        return jnp.einsum("nab,nb->na", geo.Ginv, rhs)
+    rhs = jnp.einsum("nk,nka,nkf->naf", pairs.w, pairs.d, df)
+    return jnp.einsum("nab,nbf->naf", geo.Ginv, rhs)
+
+
+CONE = 5.0  # the 2017 LP code's one-sided cone: 5 |d_a| >= |d_t|
+
+
+def cone_mask(pairs: Pairs, axis: int, side: int):
+    """Pairs on ``side`` (+1, -1) of particle i along ``axis`` inside the wide cone."""
+    da = side * pairs.d[..., axis]
+    others = [t for t in range(pairs.d.shape[-1]) if t != axis]
+    trans = jnp.max(jnp.abs(pairs.d[..., others]), axis=-1)
+    return pairs.mask & (da > 0) & (CONE * da >= trans) & (pairs.w > 0)
+
+
+def one_sided_derivative(pairs: Pairs, f, axis: int, side: int):
+    """The ``axis`` derivative of fields f (N, F) from a linear GFD fit on the one-sided cone
+    stencil (lp-method.md, "One-sided stencils in 2D/3D"); 0 (and ``ok`` False) where that
+    side has too few or degenerate rows, as at a free surface."""
+    sel = cone_mask(pairs, axis, side)
+    w = jnp.where(sel, pairs.w, 0.0)
+    G = jnp.einsum("nk,nka,nkb->nab", w, pairs.d, pairs.d)
+    Ginv, ill = _inverse(G)
+    df = f[pairs.j] - f[:, None, :]
+    rhs = jnp.einsum("nk,nka,nkf->naf", w, pairs.d, df)
+    return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill

@@ -1,0 +1,83 @@
+"""Symmetric particle pairs of fixed capacity, compacted from a neighbour set's candidates.
+
+A pair (i, j) is kept when |x_j - x_i| < R_ij = min(r_i, r_j), r the search radius that
+follows the specific volume (:func:`search_radius`). The criterion is symmetric, so j is
+a pair of i exactly when i is a pair of j, which is what makes pairwise fluxes telescope
+(:mod:`lpjax.sweep`). Taking the smaller radius bounds a particle's pair count by the
+local particle density around it, even where the neighbour list's cutoff (the largest
+radius, for instance at the centre of a blast) is many local spacings wide.
+
+Candidates come from a jax-md list (:mod:`lpjax.neighbours`) of capacity M; pairs are
+compacted into K <= M slots per particle by a prefix sum (no sorting). A particle with
+more than K pairs is counted in ``overflow``; the solver raises, reallocates with a larger
+K and redoes the chunk: no pair is ever dropped silently.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+
+from .eos import safe_sqrt
+from .neighbours import minimum_image
+
+# Search radius in local spacings (Vol^(1/d)): about 20 pairs in 2D, 33 in 3D on a lattice.
+KAPPA = {2: 2.5, 3: 2.0}
+
+
+class Pairs(NamedTuple):
+    j: jnp.ndarray  # (N, K) partner index (0 in empty slots)
+    mask: jnp.ndarray  # (N, K) True for a pair
+    d: jnp.ndarray  # (N, K, dim) offsets x_j - x_i (0 in empty slots)
+    w: jnp.ndarray  # (N, K) Wendland weight W(|d| / R_ij) (0 in empty slots)
+    count: jnp.ndarray  # (N,) pairs found before compaction (> K: overflow)
+
+
+def search_radius(volume, dim: int, kappa: float | None = None):
+    """r_i = kappa Vol_i^(1/d): for fixed mass, r^{n+1} = r^n (V^{n+1} / V^n)^(1/d)
+    (seminar, "Octree Neighbour Search & Variable Neighbour Search")."""
+    k = KAPPA[dim] if kappa is None else kappa
+    return k * volume ** (1.0 / dim)
+
+
+def wendland(q):
+    """Wendland C2 weight (1 - q)^4 (1 + 4 q) on q < 1 (Wendland 1995): smooth at the edge
+    of the support, so the fits change continuously as pairs enter and leave."""
+    t = jnp.clip(1.0 - q, 0.0, 1.0)
+    return t ** 4 * (1.0 + 4.0 * q)
+
+
+def offsets(x, i_rows, j, box=None):
+    """x_j - x_i, minimum image in a periodic box."""
+    d = x[j] - x[i_rows]
+    return d if box is None else minimum_image(d, box)
+
+
+def compact(x, radius, cand, K: int, box=None) -> Pairs:
+    """Pairs within R_ij = min(r_i, r_j) among the candidates ``cand`` (N, M; padding N)."""
+    N, M = cand.shape
+    valid = cand < N
+    jj = jnp.where(valid, cand, 0)
+    rows = jnp.arange(N)[:, None]
+    d = offsets(x, rows, jj, box)
+    dist2 = jnp.sum(d * d, axis=-1)
+    R = jnp.minimum(radius[:, None], radius[jj])
+    keep = valid & (dist2 < R * R) & (jj != rows)
+    count = jnp.sum(keep, axis=1)
+    slot = jnp.cumsum(keep, axis=1) - 1
+    slot = jnp.where(keep & (slot < K), slot, K)  # column K collects what is not kept
+    rr = jnp.broadcast_to(rows, (N, M))
+    j_c = jnp.zeros((N, K + 1), cand.dtype).at[rr, slot].set(jj)[:, :K]
+    m_c = jnp.zeros((N, K + 1), bool).at[rr, slot].set(keep)[:, :K]
+    d_c = jnp.where(m_c[..., None], offsets(x, rows, j_c, box), 0.0)
+    R_c = jnp.minimum(radius[:, None], radius[j_c])
+    dist = safe_sqrt(jnp.sum(d_c * d_c, axis=-1))
+    w = jnp.where(m_c, wendland(dist / R_c), 0.0)
+    return Pairs(j_c, m_c, d_c, w, count)
+
+
+def all_pairs(x, radius, box=None) -> Pairs:
+    """The exact O(N^2) twin of :func:`compact`, for tests: every particle a candidate."""
+    N = x.shape[0]
+    cand = jnp.broadcast_to(jnp.arange(N)[None, :], (N, N))
+    return compact(x, radius, cand, N, box)

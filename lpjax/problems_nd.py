@@ -1,0 +1,165 @@
+"""Initial states of the 2D/3D verification problems (docs/verification.md, issue "2D and 3D
+LP solver"): lattices, the Yee and Gresho vortices, Sod along an axis and along the
+lattice diagonal, Sedov and Noh, gas disks and balls expanding into vacuum.
+
+All lattices are square/cubic with spacing h, so every particle's volume is h^d and the
+mass is rho h^d. Builders validate what they are given and say what is wrong.
+"""
+from __future__ import annotations
+
+import jax.numpy as jnp
+import numpy as np
+
+from . import exact_nd
+from . import precision as _precision
+from .eos import PolytropicGas
+from .problems import check_state
+from .solver_nd import ProblemND
+from .state import Particles
+
+MIN_PER_AXIS = 8
+
+
+def _n(n, name="n"):
+    if not isinstance(n, (int, np.integer)) or n < MIN_PER_AXIS:
+        raise ValueError(f"{name} must be an integer >= {MIN_PER_AXIS} particles per axis; got {n!r}")
+    return int(n)
+
+
+def lattice(n_per_axis, lower, upper, *, centred: bool = True):
+    """Cell-centred points of a box split into n_per_axis[a] cells per axis: (N, d), h (d,)."""
+    lower, upper = np.asarray(lower, float), np.asarray(upper, float)
+    h = (upper - lower) / np.asarray(n_per_axis)
+    axes = [lower[a] + (np.arange(n_per_axis[a]) + (0.5 if centred else 0.0)) * h[a] for a in range(len(h))]
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.stack([g.ravel() for g in grid], axis=1), h
+
+
+def make_state(x, rho, u, P, cell_volume, precision="float64", eos=None, name="problem"):
+    check_state(name, rho, u, P, eos)
+    dt = _precision.dtype(precision)
+    rho = np.asarray(rho, float)
+    return Particles(jnp.asarray(x, dt), jnp.asarray(1.0 / rho, dt), jnp.asarray(u, dt),
+                     jnp.asarray(P, dt), jnp.asarray(rho * cell_volume, dt))
+
+
+def acoustic_wave_2d(n=32, *, amplitude=1e-6, gamma=1.4, angle=0.0, precision="float64"):
+    """A right-moving linear acoustic wave in the periodic unit square, rho0 = P0 = 1,
+    travelling along (cos angle, sin angle) with one wavelength across the box (angle 0 or
+    45 degrees, where the box is periodic for the wave)."""
+    n = _n(n)
+    x, h = lattice((n, n), (0, 0), (1, 1))
+    e = np.array([np.cos(angle), np.sin(angle)])
+    k = 2 * np.pi * (1.0 if angle == 0.0 else np.sqrt(2.0))
+    c0 = np.sqrt(gamma)
+    s = np.sin(k * x @ e)
+    u = (amplitude * c0 * s)[:, None] * e[None, :]
+    eos = PolytropicGas(gamma)
+    st = make_state(x, 1 + amplitude * s, u, 1 + gamma * amplitude * s, h.prod(), precision, eos)
+    return ProblemND(st, eos, (1.0, 1.0), "acoustic-2d", surfaces=False,
+                     meta={"k": k, "c0": c0, "amplitude": amplitude, "direction": e.tolist()})
+
+
+def yee_vortex(n=32, *, gamma=1.4, beta=5.0, half_width=5.0, precision="float64"):
+    """The isentropic (Yee) vortex, stationary, centred in the periodic box [0, 2L)^2, L = 5."""
+    n = _n(n)
+    L = half_width
+    x, h = lattice((n, n), (0, 0), (2 * L, 2 * L))
+    rho, ux, uy, P = exact_nd.yee_state(x[:, 0] - L, x[:, 1] - L, gamma=gamma, beta=beta)
+    eos = PolytropicGas(gamma)
+    st = make_state(x, rho, np.stack([ux, uy], 1), P, h.prod(), precision, eos)
+    box = (2 * L, 2 * L)
+    return ProblemND(st, eos, box, "yee", surfaces=False,
+                     meta={"gamma": gamma, "beta": beta, "centre": (L, L), "shift": L})
+
+
+def gresho_vortex(n=32, *, gamma=5.0 / 3.0, precision="float64"):
+    """The Gresho-Chan vortex in the periodic unit square, centre (0.5, 0.5), rho = 1,
+    P0 = 5 (exact_nd.gresho_state), gamma 5/3 as PyClaw's comparison run."""
+    n = _n(n)
+    x, h = lattice((n, n), (0, 0), (1, 1))
+    dx, dy = x[:, 0] - 0.5, x[:, 1] - 0.5
+    r = np.hypot(dx, dy)
+    vphi, P = exact_nd.gresho_state(r, gamma=gamma)
+    rs = np.where(r > 0, r, 1.0)
+    u = np.stack([-vphi * dy / rs, vphi * dx / rs], 1)
+    eos = PolytropicGas(gamma)
+    st = make_state(x, np.ones(len(x)), u, P, h.prod(), precision, eos)
+    return ProblemND(st, eos, (1.0, 1.0), "gresho", surfaces=False, meta={"gamma": gamma})
+
+
+def sod_2d(n=100, *, rows=32, diagonal=False, gamma=1.4, precision="float64"):
+    """Sod's shock tube along x in a periodic strip [0, 2) x [0, rows h): the left state on
+    [0.5, 1.5) and the right state elsewhere, so [0, 1] holds one Sod problem (diaphragm at
+    0.5, exact until the waves from x = 1.5 arrive, after t = 0.25). n particles per unit
+    length along x. ``diagonal``: the lattice is turned by 45 degrees, so the flow runs
+    along the lattice diagonal (a centred square lattice, spacing h sqrt 2 along the axes)."""
+    n = _n(n)
+    h = 1.0 / n
+    if diagonal:
+        a = h * np.sqrt(2.0)
+        nx, ny = int(round(2.0 / a)), rows
+        base, _ = lattice((nx, ny), (0, 0), (nx * a, ny * a))
+        x = np.concatenate([base, base + a / 2])
+        Lx, Ly = nx * a, ny * a
+        cell = a * a / 2
+    else:
+        x, hh = lattice((2 * n, rows), (0, 0), (2.0, rows * h))
+        Lx, Ly = 2.0, rows * h
+        cell = h * h
+    left = (x[:, 0] >= 0.5 * Lx / 2.0) & (x[:, 0] < 1.5 * Lx / 2.0)
+    rho = np.where(left, 1.0, 0.125)
+    P = np.where(left, 1.0, 0.1)
+    eos = PolytropicGas(gamma)
+    st = make_state(x, rho, np.zeros_like(x), P, cell, precision, eos)
+    return ProblemND(st, eos, (Lx, Ly), "sod-2d-diagonal" if diagonal else "sod-2d", surfaces=False,
+                     meta={"gamma": gamma, "x0": 0.5 * Lx / 2.0, "scale": Lx / 2.0})
+
+
+def sedov(n=41, *, dim=2, gamma=1.4, energy=1.0, P0=1e-6, half_width=1.2, precision="float64"):
+    """Sedov-Taylor blast: energy E deposited in the particles within 2 spacings of the
+    origin (weights of a smooth kernel), rho0 = 1, cold gas P0, in a periodic box [-L, L]^d
+    large enough that the shock never reaches it (R(t) from exact_nd.sedov_shock_radius)."""
+    n = _n(n)
+    if n % 2 == 0:
+        raise ValueError(f"sedov needs an odd number of particles per axis (a particle at the origin); got {n}")
+    L = half_width
+    x, h = lattice((n,) * dim, (0,) * dim, (2 * L,) * dim)
+    r = np.linalg.norm(x - L, axis=1)
+    hh = h[0]
+    wgt = np.clip(1 - r / (2.0 * hh), 0, None) ** 2
+    vol = hh ** dim
+    e_spec = energy * wgt / wgt.sum() / vol  # energy per volume, rho = 1
+    P = P0 + (gamma - 1) * e_spec
+    eos = PolytropicGas(gamma)
+    st = make_state(x, np.ones(len(x)), np.zeros_like(x), P, vol, precision, eos)
+    box = (2 * L,) * dim
+    return ProblemND(st, eos, box, f"sedov-{dim}d", surfaces=False,
+                     meta={"gamma": gamma, "energy": energy, "centre": (L,) * dim, "dim": dim})
+
+
+def noh(n=50, *, dim=2, gamma=5.0 / 3.0, P0=1e-6, radius=1.0, precision="float64"):
+    """Noh's implosion: a gas disk (ball) of radius 1 moving inwards at unit speed, rho = 1,
+    cold; a free surface outside (the outer gas is pressureless, so the vacuum does not
+    reach the shock in time). n particles per unit length."""
+    n = _n(n)
+    m = 2 * int(np.ceil(radius * n))
+    x, h = lattice((m,) * dim, (-radius,) * dim, (radius,) * dim)
+    r = np.linalg.norm(x, axis=1)
+    x, r = x[r <= radius], r[r <= radius]
+    u = -x / r[:, None]
+    eos = PolytropicGas(gamma)
+    st = make_state(x, np.ones(len(x)), u, np.full(len(x), P0), h.prod(), precision, eos)
+    return ProblemND(st, eos, None, f"noh-{dim}d", surfaces=True, meta={"gamma": gamma, "dim": dim})
+
+
+def vacuum_ball(n=24, *, dim=2, gamma=1.4, radius=0.5, precision="float64"):
+    """A gas disk (2D) or ball (3D) at rest, rho = P = 1, expanding into vacuum: its front
+    approaches the escape speed 2 c0 / (gamma - 1) (exact_nd.vacuum_front_speed)."""
+    n = _n(n)
+    x, h = lattice((n,) * dim, (-radius,) * dim, (radius,) * dim)
+    x = x[np.linalg.norm(x, axis=1) <= radius]
+    eos = PolytropicGas(gamma)
+    st = make_state(x, np.ones(len(x)), np.zeros_like(x), np.ones(len(x)), h.prod(), precision, eos)
+    return ProblemND(st, eos, None, "vacuum-disk" if dim == 2 else "vacuum-ball", surfaces=True,
+                     meta={"gamma": gamma, "c0": float(np.sqrt(gamma)), "radius": radius, "dim": dim})

@@ -1,0 +1,223 @@
+"""Time integration in 2D and 3D: jitted Strang-split LP steps in ``lax.scan`` chunks, with
+neighbour sets that are checked on the host and reallocated, never silently truncated.
+
+Each chunk is one compiled scan. Every step updates the jax-md list (a no-op unless a
+particle moved more than half the skin), takes the CFL step (:func:`lpjax.sweep.stable_dt`,
+clamped to land on the next output time) and runs the Strang sweeps. After each step the
+scan checks, in order: the jax-md buffer overflowed, a particle had more pairs than the
+K slots, a search radius outgrew the list's cutoff, a particle left the cell-list box
+(status 3: the step is discarded, the host reallocates from the last good state and goes
+on), a value is not finite (status 1) or the fallback ladder failed (status 2): the run
+stops with :class:`~lpjax.errors.NonFiniteStateError` /
+:class:`~lpjax.errors.NonPhysicalStateError` naming the step, time and particle.
+"""
+from __future__ import annotations
+
+import functools
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import neighbours, sweep
+from .errors import NonFiniteStateError, NonPhysicalStateError
+from .pairs import compact, search_radius
+from .solver import _finish_tol, conservation_report, normalize_limiter
+from .state import Particles, totals
+
+FIELDS = ("x", "V", "u", "P")
+CUTOFF_MARGIN = 1.25  # the list's cutoff is this times the largest radius at allocation
+
+
+@dataclass
+class ProblemND:
+    """Initial state, material and boundaries of a 2D or 3D run.
+
+    ``box``: the periodic box (length per axis) or None for free space, where every
+    boundary is a free surface (vacuum ghosts). ``surfaces``: build vacuum ghosts; off
+    for a periodic box with no free surface (the step then has no ghost logic).
+    """
+
+    state: Particles
+    eos: object
+    box: tuple | None = None
+    name: str = "problem"
+    surfaces: bool = True
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def dim(self) -> int:
+        return self.state.dim
+
+
+@dataclass
+class ResultND:
+    state: Particles
+    eos: object
+    problem: ProblemND
+    t: float
+    steps: int
+    conservation: dict
+    diagnostics: dict
+    wall_time: float
+    snapshots: list = field(default_factory=list)
+
+
+def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
+    r = np.asarray(search_radius(state.volume, state.dim))
+    nset = neighbours.allocate(state.x, r * margin, skin=skin, box=box,
+                               periodic=box is not None)
+    if K is None:
+        cnt = int(jnp.max(compact(state.x, jnp.asarray(r, state.x.dtype), nset.idx, nset.idx.shape[1],
+                                  box).count))
+        K = max(8, int(math.ceil(1.3 * cnt)) + 2)
+    return nset, K
+
+
+@functools.lru_cache(maxsize=32)
+def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True):
+    @jax.jit
+    def run_chunk(state, nset, eos, t, t_stop, cfl, parity0):
+        tol = _finish_tol(t_stop, t.dtype)
+
+        def body(carry, _):
+            (state, nset, t, status, fstep, fpart, ffield, k, nlow, nzero, nill, nsurf, pmax, par) = carry
+            active = (status == 0) & (t_stop - t > tol)
+            cand = nset.idx
+            dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, cand, cfl, box), t_stop - t), 0.0)
+            new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
+                                   box=box, surfaces=surfaces, upwind=upwind)
+            nset1 = neighbours.update(nset, new.x)
+            r1 = search_radius(new.volume, new.x.shape[1])
+            regrow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > K)
+                      | (jnp.max(r1) > nset.cutoff))
+            if box is None:
+                lo = jnp.asarray(nset.origin, new.x.dtype)
+                hi = lo + jnp.asarray(nset.box, new.x.dtype)
+                regrow = regrow | jnp.any(new.x < lo) | jnp.any(new.x >= hi)
+            fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
+                             for f in FIELDS])  # (4, N)
+            nonfinite = ~jnp.all(fin)
+            ladder_fail = jnp.any(info.level < 0)
+            bad_particle = jnp.where(nonfinite, jnp.argmax(~jnp.all(fin, axis=0)), jnp.argmax(info.level < 0))
+            fail = active & ~regrow & (nonfinite | ladder_fail)
+            stop = active & regrow
+            ok = active & ~fail & ~stop
+            sel = lambda a, b: jax.tree.map(lambda x, y: jnp.where(ok, x, y), a, b)  # noqa: E731
+            i32 = lambda v: jnp.asarray(v, jnp.int32)  # noqa: E731
+            carry = (sel(new, state), sel(nset1, nset), jnp.where(ok, t + dt, t),
+                     i32(jnp.where(stop, 3, jnp.where(fail, jnp.where(nonfinite, 1, 2), status))),
+                     i32(jnp.where(fail, k, fstep)), i32(jnp.where(fail, bad_particle, fpart)),
+                     i32(jnp.where(fail, jnp.argmax(~jnp.all(fin, axis=1)), ffield)), i32(k + ok),
+                     i32(nlow + jnp.where(ok, jnp.sum(info.level < order), 0)),
+                     i32(nzero + jnp.where(ok, jnp.sum(info.level == 0), 0)),
+                     i32(nill + jnp.where(ok, jnp.sum(info.ill), 0)),
+                     i32(jnp.maximum(nsurf, jnp.where(ok, jnp.sum(info.surface), 0))),
+                     i32(jnp.maximum(pmax, jnp.where(ok, info.pair_count, 0))),
+                     i32(jnp.where(ok, 1 - par, par)))
+            return carry, None
+
+        i0 = jnp.zeros((), jnp.int32)
+        carry0 = (state, nset, t, i0, i0, i0, i0, i0, i0, i0, i0, i0, i0, parity0)
+        carry, _ = jax.lax.scan(body, carry0, None, length=chunk)
+        return carry
+
+    return run_chunk
+
+
+def check_numerics_nd(t_end, order, cfl):
+    if not (np.isfinite(t_end) and t_end > 0):
+        raise ValueError(f"t_end must be finite and > 0; got {t_end}")
+    if order not in (1, 2):
+        raise ValueError(f"order must be 1 or 2; got {order!r}")
+    if not (np.isfinite(cfl) and 0 < cfl <= 1):
+        raise ValueError(f"CFL must lie in (0, 1]; got {cfl}")
+
+
+def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
+        chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
+        progress: bool = False, upwind: bool = True) -> ResultND:
+    """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
+
+    ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
+    central GFD scheme without upwinding; it is unstable and exists to show it).
+    """
+    check_numerics_nd(t_end, order, cfl)
+    state, eos = problem.state, problem.eos
+    box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (state.dim,)))
+    lim = normalize_limiter(limiter)
+    dtype = state.x.dtype
+    margin = CUTOFF_MARGIN
+    nset, K = _allocate(state, box, margin=margin)
+    stops = sorted({float(s) for s in output_times if 0 < s < t_end} | {float(t_end)})
+    init = {k: float(v) for k, v in totals(state, eos).items()}
+    t = jnp.asarray(0.0, dtype)
+    steps, parity = 0, jnp.asarray(0, jnp.int32)
+    diag = {"particle_steps_below_order": 0, "particle_steps_order0": 0, "ill_conditioned": 0,
+            "max_surface_particles": 0, "max_pairs": 0, "reallocations": 0, "K": K}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=float(t_end), unit="t", dynamic_ncols=True,
+                   bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}")
+    w0 = _time.perf_counter()
+    snaps = []
+    try:
+        for t_stop in stops:
+            ts = jnp.asarray(t_stop, dtype)
+            while float(ts - t) > float(_finish_tol(ts, dtype)):
+                fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind)
+                out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity)
+                (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity) = out
+                status = int(status)
+                steps += int(k)
+                diag["particle_steps_below_order"] += int(nl)
+                diag["particle_steps_order0"] += int(nz)
+                diag["ill_conditioned"] += int(ni)
+                diag["max_surface_particles"] = max(diag["max_surface_particles"], int(ns_))
+                diag["max_pairs"] = max(diag["max_pairs"], int(pm))
+                if status in (1, 2):
+                    st = steps + 1
+                    if status == 1:
+                        raise NonFiniteStateError(st, float(t_new), int(fpart), FIELDS[int(ffield)])
+                    raise NonPhysicalStateError(st, float(t_new), int(fpart), "V <= 0 or P below the EOS floor")
+                if status == 3:  # a buffer or the box was outgrown: reallocate, go on
+                    grow = int(pm) > K
+                    if int(k) == 0:  # outgrown again within one step: more head room
+                        margin *= 1.5
+                    nset, K = _allocate(state, box, K=None, margin=margin)
+                    K = max(K, diag["K"] + (8 if grow else 0))
+                    diag["reallocations"] += 1
+                    diag["K"] = K
+                elif int(k) == 0 and float(ts - t_new) > float(_finish_tol(ts, dtype)):
+                    raise NonPhysicalStateError(steps, float(t_new), -1, "time step collapsed to 0")
+                t = t_new
+                if steps > max_steps:
+                    raise RuntimeError(f"max_steps={max_steps} exceeded at t = {float(t):.6g}")
+                if bar is not None:
+                    bar.n = float(t)
+                    bar.set_postfix_str(f"step {steps}", refresh=True)
+            if on_output is not None:
+                snaps.append(on_output(state, float(t), steps))
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = _time.perf_counter() - w0
+    final = {k: float(v) for k, v in totals(state, eos).items()}
+    return ResultND(state, eos, problem, float(t), steps, _conservation(init, final), diag, wall, snaps)
+
+
+def _conservation(init, final):
+    rep = conservation_report({k: init[k] for k in ("mass", "energy")},
+                              {k: final[k] for k in ("mass", "energy")}, np.zeros(2))
+    M, E = abs(init["mass"]), abs(init["energy"])
+    scale = np.sqrt(2 * M * E) if M * E > 0 else 1.0
+    for k in init:
+        if k.startswith("momentum"):
+            rep["initial"][k], rep["final"][k] = init[k], final[k]
+            rep[f"{k}_change"] = final[k] - init[k]
+            rep[f"{k}_rel_drift"] = (final[k] - init[k]) / scale
+    return rep

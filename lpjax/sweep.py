@@ -1,0 +1,230 @@
+"""The 2D/3D LP step: directional (Strang) sweeps of the 1D conservative LP update on
+symmetric particle pairs.
+
+Each sweep along axis a is the 1D Lagrangian system of that axis (lp-method.md,
+"Directional (Strang) splitting"): only u_a, V and the total energy change, and particles
+move along a. It is the 1D conservative default (:mod:`lpjax.scheme1d`) with the
+interface between two neighbours replaced by the pair (i, j) and its area A_ij^a
+(:mod:`lpjax.geometry`):
+
+    m_i dV_i  = dt [ sum_j A_ij^a (u*_ij - u_i,a) + sum_g A_ig^a (u*_ig - u_i,a) ],
+    m_i du_i,a = -dt sum_j A_ij^a P*_ij,
+    m_i dE_i  = -dt sum_j A_ij^a P*_ij u*_ij,                P_i = P(E_i - |u_i|^2 / 2, V_i),
+
+with (P*, u*) from the acoustic Riemann solver (:mod:`lpjax.acoustic`) normal to the sweep
+(the left state is the one with A^a > 0 towards the other), vacuum ghost faces g at free
+surfaces (P* = 0, u* = u_i,a +- P_i / Z_i), and the volume written with u*_ij - u_i,a so
+that a uniform translation leaves volumes unchanged even where the pair areas do not
+close exactly (disordered particles). A_ij^a = -A_ji^a and the pair's Riemann problem is
+the same from both sides, so momentum and energy are conserved to round-off.
+
+Second order (MUSCL-Hancock, as in 1D): along each axis b the one-sided linear GFD fits
+on the left and right cone stencils give derivatives a_b, b_b of u_a and P; the LP switch
+phi (:mod:`lpjax.limiter`) blends them into the slope phi (a_b + b_b) / 2; the LP
+characteristic equations advance u_a and P by dt/2 (the predictor); the states are
+reconstructed to the pair midpoint with the full limited gradient. Particles at a free
+surface or with a badly conditioned fit use first order. The fallback ladder redoes the
+pairs of a particle left non-physical at first order and then at order 0.
+
+Geometry (pairs, fits, areas) is evaluated at the mid-sweep positions x + dt/2 u_a, so
+the area in the fluxes is centred in time.
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from . import acoustic
+from .geometry import Geometry, build, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
+from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
+from .pairs import Pairs, compact, offsets, search_radius
+from .state import Particles
+
+
+class SweepInfo(NamedTuple):
+    level: jnp.ndarray  # (N,) order used (2, 1, 0; -1: even order 0 left it non-physical)
+    ill: jnp.ndarray  # (N,) badly conditioned fit
+    surface: jnp.ndarray  # (N,) has vacuum ghosts
+    pair_count: jnp.ndarray  # () largest number of pairs of a particle (> K: overflow)
+
+
+def admissible(V, P, u, eos):
+    return (V > 0) & (P >= eos.pressure_floor) & jnp.isfinite(V) & jnp.isfinite(P) & jnp.all(
+        jnp.isfinite(u).reshape(u.shape[0], -1), axis=-1)
+
+
+def limited_gradient(pairs: Pairs, geo: Geometry, F, volume, limiter: str):
+    """Limited gradient (N, d, F) of fields F (N, F) from one-sided fits along every axis."""
+    dim = pairs.d.shape[-1]
+    h = volume ** (1.0 / dim)
+    comps = []
+    first_order = geo.surface | geo.ill
+    for b in range(dim):
+        a_, ok_l = one_sided_derivative(pairs, F, b, -1)
+        b_, ok_r = one_sided_derivative(pairs, F, b, +1)
+        if limiter == "none":
+            phi = jnp.ones_like(a_)
+        else:
+            phi = blend_factor(a_, b_)
+            if limiter == "extremum":
+                phi = jnp.where(_smooth_extremum(pairs, a_, b_, h, b), 1.0, phi)
+            elif limiter != "vanleer":
+                raise ValueError(f"limiter must be one of {', '.join(LIMITERS)}; got {limiter!r}")
+        use = ~first_order & ok_l & ok_r
+        comps.append(jnp.where(use[:, None], phi * 0.5 * (a_ + b_), 0.0))
+    return jnp.stack(comps, axis=1)
+
+
+def _smooth_extremum(pairs: Pairs, a, b, h, axis: int):
+    """Where the curvature (b - a) / h along ``axis`` agrees with the mean curvature of
+    the left and of the right cone neighbours (the ND twin of
+    :func:`lpjax.limiter.smooth_curvature`): a resolved extremum, left unlimited."""
+    cv = (b - a) / h[:, None]
+    means = []
+    for side in (-1, +1):
+        w = jnp.where(cone_mask(pairs, axis, side), pairs.w, 0.0)
+        tot = jnp.sum(w, axis=1)
+        mean = jnp.einsum("nk,nkf->nf", w, cv[pairs.j]) / jnp.where(tot > 0, tot, 1.0)[:, None]
+        means.append(jnp.where((tot > 0)[:, None], mean, 0.0))
+    return (blend_factor(means[0], cv) > SMOOTH_THRESHOLD) & (blend_factor(cv, means[1]) > SMOOTH_THRESHOLD)
+
+
+def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool = True):
+    """(P*, u* seen by i) of every pair at one ladder level; face_* (N, K, 2) = (u_a, P)."""
+    left_is_i = A > 0
+    sel = lambda a, b: jnp.where(left_is_i, a, b)  # noqa: E731
+    u_l, u_r = sel(face_i[..., 0], face_j[..., 0]), sel(face_j[..., 0], face_i[..., 0])
+    P_l, P_r = sel(face_i[..., 1], face_j[..., 1]), sel(face_j[..., 1], face_i[..., 1])
+    rho_i, c_i = rho[:, None], c[:, None]
+    rho_j, c_j = rho[pairs.j], c[pairs.j]
+    k = eos.shock_coefficient
+    du = u_l - u_r
+    Z_l = acoustic.two_shock_impedance(sel(rho_i, rho_j), sel(c_i, c_j), du, k)
+    Z_r = acoustic.two_shock_impedance(sel(rho_j, rho_i), sel(c_j, c_i), du, k)
+    if level == 0:
+        zmax = jnp.maximum(Z_l, Z_r)
+        Z_l, Z_r = zmax, zmax
+    if not upwind:  # central GFD fluxes, no upwinding: unstable (tests/test_sweep.py)
+        return 0.5 * (P_l + P_r), 0.5 * (u_l + u_r)
+    f = acoustic.solve(u_l, P_l, Z_l, u_r, P_r, Z_r, eos.pressure_floor)
+    return f.P, sel(f.u_left, f.u_right)
+
+
+def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: str, K: int,
+          box=None, surfaces: bool = True, upwind: bool = True):
+    """One sweep of length dt along ``axis``; returns the new state and a SweepInfo."""
+    N, dim = state.x.shape
+    ua = state.u[:, axis]
+    x_mid = state.x.at[:, axis].add(0.5 * dt * ua)
+    vol = state.volume
+    radius = search_radius(vol, dim)
+    pairs = compact(x_mid, radius, cand, K, box)
+    geo = build(pairs, vol, radius, surfaces)
+    # Volumes at mid-sweep, consistent with the mid-sweep positions: the pair areas close
+    # (sum_j A_ij = 0) to second order only when Vol matches the particle configuration.
+    div = gradient(pairs, geo, ua)[:, axis]
+    geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
+    A = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
+    Ag = ghost_area(geo, axis)
+    V, P = state.V, state.P
+    rho = 1.0 / V
+    c = eos.sound_speed(P, V)
+    Z = rho * c
+    F = jnp.stack([ua, P], axis=-1)
+    F1_i = jnp.broadcast_to(F[:, None, :], pairs.d.shape[:2] + (2,))
+    F1_j = F[pairs.j]
+    if order == 2:
+        g = limited_gradient(pairs, geo, F, vol, limiter)  # (N, d, 2)
+        Fh = jnp.stack([ua - 0.5 * dt * V * g[:, axis, 1], P - 0.5 * dt * rho * c * c * g[:, axis, 0]], -1)
+        half = 0.5 * pairs.d
+        face_i = Fh[:, None, :] + jnp.einsum("nkb,nbf->nkf", half, g)
+        face_j = Fh[pairs.j] - jnp.einsum("nkb,nkbf->nkf", half, g[pairs.j])
+    else:
+        face_i, face_j = F1_i, F1_j
+
+    m = state.m
+    e = eos.internal_energy(P, V)
+
+    def update(Ps, us):
+        dvol = jnp.sum(A * (us - ua[:, None]), axis=1)
+        dvol = dvol + jnp.sum(jnp.abs(Ag), axis=1) * jnp.where(Z > 0, P / jnp.where(Z > 0, Z, 1.0), 0.0)
+        V1 = V + dt * dvol / m
+        u1 = ua - dt * jnp.sum(A * Ps, axis=1) / m
+        E1 = e + 0.5 * ua * ua - dt * jnp.sum(A * Ps * us, axis=1) / m
+        P1 = eos.pressure(E1 - 0.5 * u1 * u1, V1)
+        return V1, u1, P1
+
+    Ps, us = _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, order, upwind)
+    V1, u1, P1 = update(Ps, us)
+    level = jnp.full(N, order, jnp.int32)
+    for lev in range(order - 1, -1, -1):
+        bad = ~admissible(V1, P1, u1, eos)
+
+        def redo(args, lev=lev, bad=bad):
+            Ps, us, level = args
+            pb = (bad[:, None] | bad[pairs.j]) & pairs.mask
+            Pl, ul = _pair_fluxes(pairs, A, F1_i, F1_j, rho, c, eos, lev)
+            Ps, us = jnp.where(pb, Pl, Ps), jnp.where(pb, ul, us)
+            touched = jnp.any(pb, axis=1) | bad
+            return Ps, us, jnp.where(touched, jnp.minimum(level, lev), level)
+
+        Ps, us, level = jax.lax.cond(jnp.any(bad), redo, lambda a: a, (Ps, us, level))
+        V1, u1, P1 = update(Ps, us)
+    level = jnp.where(admissible(V1, P1, u1, eos), level, -1)
+    x1 = state.x.at[:, axis].add(0.5 * dt * (ua + u1))
+    if box is not None:
+        x1 = jnp.mod(x1, jnp.asarray(box, x1.dtype))
+    new = Particles(x1, V1, state.u.at[:, axis].set(u1), P1, m)
+    return new, SweepInfo(level, geo.ill, geo.surface, jnp.max(pairs.count))
+
+
+def sequence(dim: int, parity: int):
+    """Strang sequence of (axis, fraction of dt): 2D x(1/2) y(1) x(1/2), 3D x y z y x with
+    halves around the middle; ``parity`` 1 reverses the axes (alternated every step)."""
+    axes = list(range(dim)) if parity == 0 else list(range(dim))[::-1]
+    seq = [(a, 0.5) for a in axes[:-1]] + [(axes[-1], 1.0)] + [(a, 0.5) for a in axes[-2::-1]]
+    return seq
+
+
+def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
+         box=None, surfaces: bool = True, upwind: bool = True):
+    """One Strang-split LP step; ``parity`` (traced 0/1) picks the sweep order."""
+    dim = state.x.shape[1]
+
+    def run(seq):
+        def f(s):
+            s_ = s
+            lvl = jnp.full(s.n, order, jnp.int32)
+            ill = jnp.zeros(s.n, bool)
+            surf = jnp.zeros(s.n, bool)
+            cnt = jnp.zeros((), jnp.int32)
+            for axis, frac in seq:
+                s_, info = sweep(s_, eos, cand, axis, frac * dt, order=order, limiter=limiter,
+                                 K=K, box=box, surfaces=surfaces, upwind=upwind)
+                lvl = jnp.minimum(lvl, info.level)
+                ill, surf = ill | info.ill, surf | info.surface
+                cnt = jnp.maximum(cnt, info.pair_count.astype(jnp.int32))
+            return s_, SweepInfo(lvl, ill, surf, cnt)
+        return f
+
+    return jax.lax.cond(parity == 0, run(sequence(dim, 0)), run(sequence(dim, 1)), state)
+
+
+def stable_dt(state: Particles, eos, cand, cfl, box=None):
+    """dt = CFL min_i h_i / (c_i + max_j |u_j - u_i|), h = Vol^(1/d), over pairs within r_i
+    (the 1D rule of :func:`lpjax.scheme1d.stable_dt` in each direction)."""
+    N, dim = state.x.shape
+    vol = state.volume
+    h = vol ** (1.0 / dim)
+    r = search_radius(vol, dim)
+    valid = cand < N
+    j = jnp.where(valid, cand, 0)
+    d = offsets(state.x, jnp.arange(N)[:, None], j, box)
+    near = valid & (jnp.sum(d * d, axis=-1) < (r * r)[:, None])
+    du = jnp.sqrt(jnp.sum((state.u[j] - state.u[:, None, :]) ** 2, axis=-1))
+    dumax = jnp.max(jnp.where(near, du, 0.0), axis=1)
+    speed = eos.sound_speed(state.P, state.V) + dumax
+    ratio = jnp.where(speed > 0, h / jnp.where(speed > 0, speed, 1.0), jnp.inf)
+    return cfl * jnp.min(ratio)

@@ -1,0 +1,162 @@
+"""2D/3D verification cases for ``lpjax verify NAME`` (registered in :mod:`lpjax.verify`).
+
+Each case runs the default 2D/3D scheme (:mod:`lpjax.sweep`: conservative pair fluxes,
+order 2, limiter "extremum", CFL 0.4), writes a PNG, and returns a JSON-able dict with the
+measured numbers, the bar it is held to, and ``passed``. Exact references come from
+:mod:`lpjax.exact_nd` and :mod:`lpjax.riemann_exact`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import exact_nd, problems_nd, solver_nd
+from .riemann_exact import ExactRiemannSolver, Side
+
+
+def _fitted_order(n, e):
+    return float(-np.polyfit(np.log(n), np.log(e), 1)[0])
+
+
+def _scatter_plot(path, title, r, y, r_ex=None, y_ex=None, ylabel=""):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    ax.plot(r, y, ".", ms=2, label="lpjax")
+    if r_ex is not None:
+        ax.plot(r_ex, y_ex, "k-", lw=1, label="exact")
+    ax.set_xlabel("r" if "r" in title else "x")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def yee(ns=(32, 64, 128), t_end=1.0, out=None):
+    """Yee isentropic vortex (gamma 1.4, beta 5, stationary, periodic [0, 10)^2): L1 errors
+    of density and velocity magnitude over the particles at t_end. Bar: order >= 1.8 in
+    density and in velocity (the issue's bar)."""
+    e_rho, e_u, info = [], [], []
+    for n in ns:
+        prob = problems_nd.yee_vortex(n)
+        res = solver_nd.run(prob, t_end)
+        x = np.asarray(res.state.x) - 5.0
+        rho, ux, uy, _ = exact_nd.yee_state(x[:, 0], x[:, 1])
+        u = np.asarray(res.state.u)
+        e_rho.append(float(np.mean(np.abs(np.asarray(res.state.rho) - rho))))
+        e_u.append(float(np.mean(np.hypot(u[:, 0] - ux, u[:, 1] - uy))))
+        info.append({"steps": res.steps, "wall_s": res.wall_time,
+                     "energy_rel_drift": res.conservation["energy_rel_drift"]})
+    o_rho, o_u = _fitted_order(ns, e_rho), _fitted_order(ns, e_u)
+    if out:
+        r = np.hypot(*(np.asarray(res.state.x) - 5.0).T)
+        vphi = np.hypot(*np.asarray(res.state.u).T)
+        rr = np.linspace(0, 5, 400)
+        _, ux, uy, _ = exact_nd.yee_state(rr, 0 * rr)
+        _scatter_plot(out, f"Yee vortex t={t_end}, {ns[-1]}^2: |u| against r", r, vphi, rr, np.hypot(ux, uy), "|u|")
+    return {"case": "yee", "passed": bool(o_rho >= 1.8 and o_u >= 1.8), "n": list(ns), "t": t_end,
+            "l1_density": e_rho, "l1_velocity": e_u, "order_density": o_rho, "order_velocity": o_u,
+            "runs": info, "bar": "order >= 1.8 in density and velocity"}
+
+
+def sod_2d(n=100, out=None):
+    """2D Sod at t = 0.2 along x and along the lattice diagonal: L1 density error against
+    the exact 1D solution on [0, 1] (the 1D default gives 1.20e-3 at 400 particles, 4.84e-3
+    at 100). Bar: L1 <= 1e-2 both ways, and the two within a factor 1.5 (isotropy)."""
+    ex = ExactRiemannSolver(Side(1.0, 0.0, 1.0), Side(0.125, 0.0, 0.1), 1.4)
+    outd = {}
+    for diag in (False, True):
+        prob = problems_nd.sod_2d(n, diagonal=diag)
+        res = solver_nd.run(prob, 0.2)
+        x = np.asarray(res.state.x[:, 0]) / prob.meta["scale"]
+        sel = (x > 0) & (x < 1)
+        rho = np.asarray(res.state.rho)
+        err = float(np.mean(np.abs(rho[sel] - ex.solution(x[sel], 0.2, 0.5)[0])))
+        outd["diagonal" if diag else "x"] = {"l1_density": err, "particles": int(prob.state.n),
+                                             "steps": res.steps, "wall_s": res.wall_time}
+        if out and not diag:
+            xe = np.linspace(0, 1, 1000)
+            _scatter_plot(out, f"Sod 2D t=0.2, {n} per unit length", x[sel], rho[sel], xe,
+                          ex.solution(xe, 0.2, 0.5)[0], "rho")
+    ex_, ed = outd["x"]["l1_density"], outd["diagonal"]["l1_density"]
+    return {"case": "sod-2d", "passed": bool(max(ex_, ed) <= 1e-2 and max(ex_, ed) / min(ex_, ed) <= 1.5),
+            "n": n, **outd, "bar": "L1 <= 1e-2 along x and along the diagonal, ratio <= 1.5"}
+
+
+def sedov(n=61, dim=2, t_end=0.5, out=None):
+    """Sedov blast (gamma 1.4, E = 1, rho0 = 1): shock radius, taken where the binned
+    density peaks, against the self-similar R(t) (exact_nd.sedov_shock_radius). Bar: 2%."""
+    prob = problems_nd.sedov(n, dim=dim)
+    res = solver_nd.run(prob, t_end)
+    L = 1.2
+    r = np.linalg.norm(np.asarray(res.state.x) - L, axis=1)
+    rho = np.asarray(res.state.rho)
+    edges = np.linspace(0, L, 121)
+    k = np.digitize(r, edges)
+    prof = np.array([rho[k == i].mean() if np.any(k == i) else 0.0 for i in range(1, len(edges))])
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    R_num = float(centres[np.argmax(prof)])
+    R_ex = float(exact_nd.sedov_shock_radius(t_end, 1.0, 1.0, 1.4, dim))
+    rel = (R_num - R_ex) / R_ex
+    if out:
+        _scatter_plot(out, f"Sedov {dim}D t={t_end}: density against r", r, rho, [R_ex, R_ex], [0, prof.max()], "rho")
+    c = res.conservation
+    return {"case": f"sedov-{dim}d", "passed": bool(abs(rel) <= 0.02), "n": n, "particles": int(prob.state.n),
+            "shock_radius": R_num, "exact_radius": R_ex, "rel_error": rel,
+            "peak_density": float(prof.max()), "peak_exact": (1.4 + 1) / (1.4 - 1),
+            "energy_rel_drift": c["energy_rel_drift"], "steps": res.steps, "wall_s": res.wall_time,
+            "diagnostics": res.diagnostics, "bar": "|R - R_exact| / R_exact <= 2%"}
+
+
+def noh(n=40, t_end=0.6, out=None):
+    """Noh 2D (gamma 5/3, u0 = 1): post-shock density against the exact 16, shock at
+    r = 0.2 at t = 0.6; the wall-heating dip is the density deficit near the centre."""
+    prob = problems_nd.noh(n, dim=2)
+    res = solver_nd.run(prob, t_end)
+    r = np.linalg.norm(np.asarray(res.state.x), axis=1)
+    rho = np.asarray(res.state.rho)
+    plateau = float(np.median(rho[(r > 0.08) & (r < 0.16)]))
+    dip = float(rho[r < 0.04].mean()) if np.any(r < 0.04) else float("nan")
+    if out:
+        rr = np.linspace(1e-3, 0.8, 400)
+        _scatter_plot(out, f"Noh 2D t={t_end}: density against r", r, rho, rr,
+                      exact_nd.noh_state(rr, t_end, 2)[0], "rho")
+    rel = (plateau - 16.0) / 16.0
+    return {"case": "noh", "passed": bool(abs(rel) <= 0.05), "n": n, "particles": int(prob.state.n),
+            "post_shock_density": plateau, "exact": 16.0, "rel_error": rel, "centre_density": dip,
+            "steps": res.steps, "wall_s": res.wall_time, "diagnostics": res.diagnostics,
+            "bar": "median density on 0.08 < r < 0.16 within 5% of 16"}
+
+
+def vacuum_disk(ns=(16, 32), dim=2, t_end=0.1, out=None):
+    """A disk (ball) of gas, rho = P = 1, gamma 1.4, expanding into vacuum: mass conserved
+    exactly, the fastest particle against the escape speed 2 c0 / (gamma - 1) (approached
+    only as the outer particle's mass goes to zero, as in 1D: docs/verification.md)."""
+    esc = exact_nd.vacuum_front_speed(np.sqrt(1.4), 1.4)
+    rows = []
+    for n in ns:
+        prob = problems_nd.vacuum_ball(n, dim=dim)
+        res = solver_nd.run(prob, t_end)
+        sp = np.linalg.norm(np.asarray(res.state.u), axis=1)
+        c = res.conservation
+        rows.append({"n": n, "front_speed": float(sp.max()), "front_over_escape": float(sp.max() / esc),
+                     "mass_rel_drift": c["mass_rel_drift"], "energy_rel_drift": c["energy_rel_drift"],
+                     "reallocations": res.diagnostics["reallocations"], "wall_s": res.wall_time})
+    if out:
+        r = np.linalg.norm(np.asarray(res.state.x), axis=1)
+        _scatter_plot(out, f"vacuum {dim}D t={t_end}: |u| against r", r,
+                      np.linalg.norm(np.asarray(res.state.u), axis=1), ylabel="|u|")
+    ok = all(rw["mass_rel_drift"] == 0.0 and abs(rw["energy_rel_drift"]) < 1e-10 for rw in rows)
+    rising = all(b["front_speed"] > a["front_speed"] for a, b in zip(rows, rows[1:]))
+    return {"case": "vacuum-disk" if dim == 2 else "vacuum-ball", "passed": bool(ok and rising),
+            "escape_speed": esc, "runs": rows,
+            "bar": "mass exact, energy to 1e-10, front speed rising towards 2c/(gamma-1) with resolution"}
+
+
+CASES_ND = {"yee": yee, "sod-2d": sod_2d, "sedov": sedov, "noh": noh, "vacuum-disk": vacuum_disk,
+            "vacuum-ball": lambda out=None, **kw: vacuum_disk(dim=3, out=out, **kw)}
+QUICK_ND = {"yee": dict(ns=(32, 64)), "sod-2d": dict(n=50), "sedov": dict(n=41), "noh": dict(n=24),
+            "vacuum-disk": dict(ns=(12, 24)), "vacuum-ball": dict(ns=(8, 12))}

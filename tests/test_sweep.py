@@ -1,0 +1,171 @@
+"""The 2D/3D LP step: pair sets against their all-pairs twin, the pair areas' identities,
+free-surface ghosts, conservation, accuracy on a smooth wave, and the seminar's
+observation that central GFD without upwinding blows up where LP stays stable."""
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from lpjax import neighbours, problems_nd, solver_nd, sweep
+from lpjax.errors import NonFiniteStateError, NonPhysicalStateError
+from lpjax.geometry import build, ghost_area, pair_area, sector_directions
+from lpjax.pairs import all_pairs, compact, search_radius
+
+
+def _lattice_pairs(n=12, jitter=0.0, dim=2, seed=0):
+    rng = np.random.default_rng(seed)
+    x, h = problems_nd.lattice((n,) * dim, (0,) * dim, (1,) * dim)
+    x = np.mod(x + jitter * h[0] * rng.uniform(-1, 1, x.shape), 1.0)
+    vol = jnp.full(len(x), h.prod())
+    r = search_radius(vol, dim)
+    return jnp.asarray(x), vol, r, (1.0,) * dim
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_cell_list_pairs_equal_all_pairs(dim):
+    x, vol, r, box = _lattice_pairs(n=16 if dim == 2 else 10, jitter=0.3, dim=dim)
+    nset = neighbours.allocate(x, r * 1.25, box=box, periodic=True)
+    fast = compact(x, r, nset.idx, 64, box)
+    slow = all_pairs(x, r, box)
+    for i in range(0, x.shape[0], 3):
+        a = sorted(np.asarray(fast.j[i])[np.asarray(fast.mask[i])].tolist())
+        b = sorted(np.asarray(slow.j[i])[np.asarray(slow.mask[i])].tolist())
+        assert a == b
+    assert int(jnp.max(fast.count)) <= 64
+
+
+def test_pair_overflow_is_counted_not_dropped():
+    x, vol, r, box = _lattice_pairs(n=16)
+    nset = neighbours.allocate(x, r * 1.25, box=box, periodic=True)
+    p = compact(x, r, nset.idx, 4, box)
+    assert int(jnp.max(p.count)) > 4  # the solver sees this and reallocates with a larger K
+
+
+@pytest.mark.parametrize("jitter", [0.0, 0.2])
+def test_areas_antisymmetric_and_consistent(jitter):
+    """A_ij = -A_ji exactly; sum_j A_ij (d_ij / 2)^T = Vol I (consistency for linear fields)
+    on a lattice; closure sum_j A_ij = 0 on the lattice."""
+    x, vol, r, box = _lattice_pairs(n=12, jitter=jitter)
+    p = all_pairs(x, r, box)
+    geo = build(p, vol, r, surfaces=False)
+    for axis in (0, 1):
+        A = np.asarray(jnp.where(p.mask, pair_area(p, geo, axis), 0.0))
+        j = np.asarray(p.j)
+        for i in range(0, x.shape[0], 7):
+            for s in np.nonzero(np.asarray(p.mask[i]))[0]:
+                jj = j[i, s]
+                back = np.nonzero((j[jj] == i) & np.asarray(p.mask[jj]))[0]
+                assert len(back) == 1 and A[jj, back[0]] == -A[i, s]
+        if jitter == 0.0:
+            d = np.asarray(p.d)
+            np.testing.assert_allclose(A.sum(1), 0.0, atol=1e-15)
+            want = np.broadcast_to(np.eye(2)[axis] * float(vol[0]), (len(A), 2))
+            np.testing.assert_allclose((A[..., None] * d).sum(1) / 2, want, rtol=1e-12, atol=1e-15)
+
+
+def test_ghosts_flat_surface_isolated_and_collinear():
+    # a block of lattice: the particles of its right face get ghosts in the 3 outward sectors
+    x, h = problems_nd.lattice((10, 10), (0, 0), (1, 1))
+    vol = jnp.full(len(x), h.prod())
+    r = search_radius(vol, 2)
+    p = all_pairs(jnp.asarray(x), r)
+    geo = build(p, vol, r)
+    g = np.asarray(geo.ghost)
+    mid_right = np.nonzero((np.abs(x[:, 0] - x[:, 0].max()) < 1e-12) & (np.abs(x[:, 1] - 0.45) < 1e-12))[0][0]
+    dirs = sector_directions(2)
+    assert sorted(np.nonzero(g[mid_right])[0].tolist()) == sorted(
+        [int(np.argmin(np.linalg.norm(dirs - v, axis=1))) for v in ([1, 0], [np.sqrt(.5), np.sqrt(.5)], [np.sqrt(.5), -np.sqrt(.5)])])
+    interior = np.nonzero(np.linalg.norm(x - 0.45, axis=1) < 1e-9)[0][0]
+    assert not g[interior].any()
+    # its vacuum faces point outwards and add up to the face the particle lacks (area h)
+    Ag = np.asarray(ghost_area(geo, 0))[mid_right]
+    assert Ag.sum() == pytest.approx(h[1], rel=0.3) and Ag.sum() > 0
+    # collinear particles (a line in 2D): ghosts on both sides keep the fit invertible
+    xl = jnp.stack([jnp.linspace(0, 1, 11), jnp.zeros(11)], 1)
+    vl = jnp.full(11, 0.01)
+    rl = search_radius(vl, 2) * 1.5
+    pl = all_pairs(xl, rl)
+    gl = build(pl, vl, rl)
+    assert not bool(jnp.any(gl.ill)) and bool(jnp.all(gl.surface))
+    # an isolated particle is all ghosts, its vacuum faces cancel in momentum
+    r1 = search_radius(jnp.ones(1), 2)
+    gi = build(all_pairs(jnp.zeros((1, 2)), r1), jnp.ones(1), r1)
+    assert bool(jnp.all(gi.ghost)) and not bool(gi.ill[0])
+
+
+def _amplitude(res, prob):
+    k, e, c0, a = prob.meta["k"], np.asarray(prob.meta["direction"]), prob.meta["c0"], prob.meta["amplitude"]
+    xs = np.asarray(res.state.x) @ e
+    un = np.asarray(res.state.u) @ e / (c0 * a)
+    M = np.stack([np.sin(k * xs), np.cos(k * xs)], 1)
+    co, *_ = np.linalg.lstsq(M, un, rcond=None)
+    return np.hypot(*co), np.mean(np.abs(un - np.sin(k * (xs - c0 * res.t))))
+
+
+def test_acoustic_wave_second_order_and_conservative():
+    """A linear wave along x, one period: error ratio >= 4 per doubling at order 2 (second
+    order), mass exact, momentum and energy to round-off in the periodic box."""
+    errs = []
+    for n in (16, 32):
+        prob = problems_nd.acoustic_wave_2d(n)
+        res = solver_nd.run(prob, 1.0 / prob.meta["c0"])
+        errs.append(_amplitude(res, prob)[1])
+        c = res.conservation
+        assert abs(c["mass_rel_drift"]) == 0.0
+        assert abs(c["energy_rel_drift"]) < 1e-13
+        assert abs(c["momentum_x_rel_drift"]) < 1e-14 and abs(c["momentum_y_rel_drift"]) < 1e-14
+    assert errs[1] < 0.02 and errs[0] / errs[1] > 4.0
+
+
+def test_central_gfd_blows_up_upwind_lp_stays_stable():
+    """The seminar: an accurate central GFD scheme without upwinding is unstable; the LP
+    upwind scheme on the same particles and wave stays bounded and accurate."""
+    prob = problems_nd.acoustic_wave_2d(16)
+    T = 4.0 / prob.meta["c0"]
+    res = solver_nd.run(prob, T)
+    amp, err = _amplitude(res, prob)
+    assert 0.5 < amp <= 1.0 and err < 0.3
+    try:
+        bad = solver_nd.run(prob, 2.0 * T, upwind=False)
+        err_c = _amplitude(bad, prob)[1]
+        blew = err_c > 10.0 * err  # finite, but the noise has outgrown the wave itself
+    except (NonFiniteStateError, NonPhysicalStateError):
+        blew = True  # stopped with a diagnostic, no NaN returned
+    assert blew
+
+
+def test_vacuum_disk_conserves_and_reallocates():
+    """A gas disk expanding into vacuum: mass exact, momentum and energy to round-off, the
+    radii outgrow the neighbour list and it is reallocated (nothing dropped)."""
+    prob = problems_nd.vacuum_ball(12, dim=2)
+    res = solver_nd.run(prob, 0.12)
+    c = res.conservation
+    assert c["mass_rel_drift"] == 0.0
+    assert abs(c["energy_rel_drift"]) < 1e-12
+    assert abs(c["momentum_x_rel_drift"]) < 1e-13 and abs(c["momentum_y_rel_drift"]) < 1e-13
+    assert res.diagnostics["max_surface_particles"] > 0
+    assert res.diagnostics["reallocations"] >= 1
+    speed = np.linalg.norm(np.asarray(res.state.u), axis=1).max()
+    assert 0.5 * np.sqrt(1.4) < speed < 2 * np.sqrt(1.4) / 0.4  # accelerating, below the escape speed
+
+
+def test_bad_input_is_refused():
+    prob = problems_nd.acoustic_wave_2d(16)
+    with pytest.raises(ValueError, match="CFL"):
+        solver_nd.run(prob, 0.1, cfl=1.5)
+    with pytest.raises(ValueError, match="order"):
+        solver_nd.run(prob, 0.1, order=3)
+    with pytest.raises(ValueError, match="odd"):
+        problems_nd.sedov(20)
+    with pytest.raises(ValueError, match="particles per axis"):
+        problems_nd.yee_vortex(4)
+    with pytest.raises(ValueError, match="dimension"):
+        sector_directions(4)
+    with pytest.raises(ValueError, match="limiter"):
+        solver_nd.run(prob, 0.1, limiter="superbee")
+
+
+def test_strang_sequence():
+    assert sweep.sequence(2, 0) == [(0, 0.5), (1, 1.0), (0, 0.5)]
+    assert sweep.sequence(2, 1) == [(1, 0.5), (0, 1.0), (1, 0.5)]
+    assert sweep.sequence(3, 0) == [(0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)]
+    assert sweep.sequence(3, 1) == [(2, 0.5), (1, 0.5), (0, 1.0), (1, 0.5), (2, 0.5)]
