@@ -48,10 +48,17 @@ def check_numerics(t_end, order, scheme, cfl):
         raise ValueError(f"t_end must be finite and > 0; got {t_end}")
     if order not in (1, 2):
         raise ValueError(f"order must be 1 or 2; got {order!r}")
-    if scheme not in SCHEMES:
+    if scheme is not None and scheme not in SCHEMES:  # None: 2D/3D, one scheme
         raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}; got {scheme!r}")
     if not (np.isfinite(cfl) and 0 < cfl <= 1):
         raise ValueError(f"CFL must lie in (0, 1]; got {cfl}")
+
+
+def progress_bar(t_end, t_start=0.0):
+    """A tqdm bar over simulated time (callers set ``n`` and the postfix)."""
+    from tqdm.auto import tqdm
+    return tqdm(total=float(t_end), initial=float(t_start), unit="t", dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}")
 
 
 def _finish_tol(t_stop, dtype):
@@ -207,11 +214,7 @@ def run(problem: Problem, t_end: float, *, order: int = 2, scheme: str = "conser
     t = jnp.asarray(t_start, dtype)
     steps, nlow, nzero = step_start, 0, 0
     b_in = np.zeros(2)  # momentum and energy that entered through the ends
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=float(t_end), initial=float(t_start), unit="t", dynamic_ncols=True,
-                   bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}")
+    bar = progress_bar(t_end, t_start) if progress else None
     w0 = _time.perf_counter()
     snaps = []
     try:

@@ -25,7 +25,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .pairs import compact, search_radius
-from .solver import _finish_tol, conservation_report, normalize_limiter
+from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
 FIELDS = ("x", "V", "u", "P")
@@ -128,15 +128,6 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True):
     return run_chunk
 
 
-def check_numerics_nd(t_end, order, cfl):
-    if not (np.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end must be finite and > 0; got {t_end}")
-    if order not in (1, 2):
-        raise ValueError(f"order must be 1 or 2; got {order!r}")
-    if not (np.isfinite(cfl) and 0 < cfl <= 1):
-        raise ValueError(f"CFL must lie in (0, 1]; got {cfl}")
-
-
 def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
         progress: bool = False, upwind: bool = True) -> ResultND:
@@ -145,7 +136,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
     central GFD scheme without upwinding; it is unstable and exists to show it).
     """
-    check_numerics_nd(t_end, order, cfl)
+    check_numerics(t_end, order, None, cfl)
     state, eos = problem.state, problem.eos
     box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (state.dim,)))
     lim = normalize_limiter(limiter)
@@ -158,11 +149,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     steps, parity = 0, jnp.asarray(0, jnp.int32)
     diag = {"particle_steps_below_order": 0, "particle_steps_order0": 0, "ill_conditioned": 0,
             "max_surface_particles": 0, "max_pairs": 0, "reallocations": 0, "K": K}
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-        bar = tqdm(total=float(t_end), unit="t", dynamic_ncols=True,
-                   bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}] {postfix}")
+    bar = progress_bar(t_end) if progress else None
     w0 = _time.perf_counter()
     snaps = []
     try:

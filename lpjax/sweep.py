@@ -40,6 +40,7 @@ from . import acoustic
 from .geometry import Geometry, build, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .pairs import Pairs, compact, offsets, search_radius
+from .scheme1d import admissible
 from .state import Particles
 
 
@@ -48,11 +49,6 @@ class SweepInfo(NamedTuple):
     ill: jnp.ndarray  # (N,) badly conditioned fit
     surface: jnp.ndarray  # (N,) has vacuum ghosts
     pair_count: jnp.ndarray  # () largest number of pairs of a particle (> K: overflow)
-
-
-def admissible(V, P, u, eos):
-    return (V > 0) & (P >= eos.pressure_floor) & jnp.isfinite(V) & jnp.isfinite(P) & jnp.all(
-        jnp.isfinite(u).reshape(u.shape[0], -1), axis=-1)
 
 
 def limited_gradient(pairs: Pairs, geo: Geometry, F, volume, limiter: str):

@@ -13,10 +13,6 @@ from . import exact_nd, problems_nd, solver_nd
 from .riemann_exact import ExactRiemannSolver, Side
 
 
-def _fitted_order(n, e):
-    return float(-np.polyfit(np.log(n), np.log(e), 1)[0])
-
-
 def _scatter_plot(path, title, r, y, r_ex=None, y_ex=None, ylabel=""):
     import matplotlib
     matplotlib.use("Agg")
@@ -50,7 +46,9 @@ def yee(ns=(32, 64, 128), t_end=1.0, out=None):
         e_u.append(float(np.mean(np.hypot(u[:, 0] - ux, u[:, 1] - uy))))
         info.append({"steps": res.steps, "wall_s": res.wall_time,
                      "energy_rel_drift": res.conservation["energy_rel_drift"]})
-    o_rho, o_u = _fitted_order(ns, e_rho), _fitted_order(ns, e_u)
+    from .verify import fitted_order  # here: verify imports this module at its end
+
+    o_rho, o_u = fitted_order(ns, e_rho), fitted_order(ns, e_u)
     if out:
         r = np.hypot(*(np.asarray(res.state.x) - 5.0).T)
         vphi = np.hypot(*np.asarray(res.state.u).T)
