@@ -17,6 +17,9 @@ positions) and updated inside; every update carries overflow flags. The rules lp
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -85,22 +88,40 @@ def allocate(x, radius, *, skin: float = 0.25, capacity_multiplier: float = 1.5,
             raise ValueError("a periodic neighbour set needs the box size")
         boxv = np.broadcast_to(np.asarray(box, float), (dim,)).copy()
         origin = np.zeros(dim)
-        displacement, _ = space.periodic(jnp.asarray(boxv, x.dtype))
     else:
         origin = xh.min(axis=0) - margin * reach
         boxv = xh.max(axis=0) + margin * reach - origin
         boxv = np.maximum(boxv, 3.5 * reach)  # a box of at least three cells
-        displacement, _ = space.free()
     if not np.all(reach < boxv / 3.0) and not allow_all_pairs:
         raise ValueError(
             f"box {boxv.tolist()} is under three cells of {reach:.4g} wide: jax-md would fall "
             "back to an O(N^2) all-pairs list; pass allow_all_pairs=True to accept it")
-    fn = partition.neighbor_list(displacement, jnp.asarray(boxv, x.dtype), cutoff, dr_threshold=skin * cutoff,
-                                 capacity_multiplier=capacity_multiplier, format=partition.Dense,
-                                 disable_cell_list=False)
+    fn = _list_fn(bool(periodic), tuple(map(float, boxv)), cutoff, skin * cutoff, float(capacity_multiplier),
+                  jnp.dtype(x.dtype).name)
     nbrs = fn.allocate(_shift(x, origin, periodic))
+    # jax-md makes a new (static) cell-list function at every allocation, though it only
+    # depends on the list function's box and cutoff: keep the first, so that jitted code
+    # taking the set is not compiled again after a reallocation of the same description.
+    cell_fn = _CELL_LIST_FNS.setdefault(fn, nbrs.cell_list_fn)
+    if nbrs.cell_list_fn is not cell_fn:
+        nbrs = dataclasses.replace(nbrs, cell_list_fn=cell_fn)
     return NeighbourSet(nbrs, fn, tuple(map(float, origin)), tuple(map(float, boxv)), cutoff, skin,
                         periodic, float(capacity_multiplier))
+
+
+_CELL_LIST_FNS: dict = {}
+
+
+@functools.lru_cache(maxsize=64)
+def _list_fn(periodic, boxv, cutoff, dr_threshold, capacity_multiplier, dtype):
+    """One jax-md list function per description: a set reallocated with the same box,
+    cutoff and head room holds the same (static) functions, so jitted code that takes it
+    is not compiled again (a new function object would be a new static argument)."""
+    L = jnp.asarray(boxv, dtype)
+    displacement = space.periodic(L)[0] if periodic else space.free()[0]
+    return partition.neighbor_list(displacement, L, cutoff, dr_threshold=dr_threshold,
+                                   capacity_multiplier=capacity_multiplier, format=partition.Dense,
+                                   disable_cell_list=False)
 
 
 def _shift(x, origin, periodic):

@@ -89,9 +89,9 @@ def gresho_vortex(n=32, *, gamma=5.0 / 3.0, precision="float64"):
 
 
 def sod_2d(n=100, *, rows=32, diagonal=False, gamma=1.4, precision="float64"):
-    """Sod's shock tube along x in a periodic strip [0, 2) x [0, rows h): the left state on
-    [0.5, 1.5) and the right state elsewhere, so [0, 1] holds one Sod problem (diaphragm at
-    0.5, exact until the waves from x = 1.5 arrive, after t = 0.25). n particles per unit
+    """Sod's shock tube along x in a periodic strip [0, 2) x [0, rows h): the right state on
+    [0.5, 1.5) and the left state elsewhere, so [0, 1] holds one Sod problem (diaphragm at
+    0.5, exact until the mirrored shock from x = 1.5 arrives at x = 1, after t = 0.28). n particles per unit
     length along x. ``diagonal``: the lattice is turned by 45 degrees, so the flow runs
     along the lattice diagonal (a centred square lattice, spacing h sqrt 2 along the axes)."""
     n = _n(n)
@@ -107,7 +107,7 @@ def sod_2d(n=100, *, rows=32, diagonal=False, gamma=1.4, precision="float64"):
         x, hh = lattice((2 * n, rows), (0, 0), (2.0, rows * h))
         Lx, Ly = 2.0, rows * h
         cell = h * h
-    left = (x[:, 0] >= 0.5 * Lx / 2.0) & (x[:, 0] < 1.5 * Lx / 2.0)
+    left = ~((x[:, 0] >= 0.5 * Lx / 2.0) & (x[:, 0] < 1.5 * Lx / 2.0))
     rho = np.where(left, 1.0, 0.125)
     P = np.where(left, 1.0, 0.1)
     eos = PolytropicGas(gamma)

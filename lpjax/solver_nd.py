@@ -24,6 +24,7 @@ import numpy as np
 
 from . import neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
+from .geometry import CLOSURE_ITERS
 from .pairs import compact, search_radius
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
@@ -68,7 +69,12 @@ class ResultND:
 
 def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
     r = np.asarray(search_radius(state.volume, state.dim))
-    nset = neighbours.allocate(state.x, r * margin, skin=skin, box=box,
+    cutoff = margin * float(r.max())
+    if box is not None:  # a periodic cell list needs three cells of cutoff (1 + skin) per side
+        room = float(np.min(box)) / 3.0 * (1.0 - 1e-9)
+        cutoff = max(float(r.max()), min(cutoff, room / (1.0 + skin)))
+        skin = max(0.0, min(skin, room / cutoff - 1.0))  # still too wide: allocate says so
+    nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box,
                                periodic=box is not None)
     if K is None:
         cnt = int(jnp.max(compact(state.x, jnp.asarray(r, state.x.dtype), nset.idx, nset.idx.shape[1],
@@ -78,7 +84,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
 
 
 @functools.lru_cache(maxsize=32)
-def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True):
+def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS):
     @jax.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0):
         tol = _finish_tol(t_stop, t.dtype)
@@ -86,11 +92,21 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True):
         def body(carry, _):
             (state, nset, t, status, fstep, fpart, ffield, k, nlow, nzero, nill, nsurf, pmax, par) = carry
             active = (status == 0) & (t_stop - t > tol)
-            cand = nset.idx
-            dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, cand, cfl, box), t_stop - t), 0.0)
-            new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
-                                   box=box, surfaces=surfaces, upwind=upwind)
-            nset1 = neighbours.update(nset, new.x)
+
+            def advance(_):
+                cand = nset.idx
+                dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, cand, cfl, box), t_stop - t), 0.0)
+                new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
+                                       box=box, surfaces=surfaces, upwind=upwind, closure=closure)
+                return new, info, neighbours.update(nset, new.x), dt
+
+            def hold(_):  # the chunk's remaining steps after t_stop or a stop cost nothing
+                n = state.n
+                info = sweep.SweepInfo(jnp.full(n, order, jnp.int32), jnp.zeros(n, bool),
+                                       jnp.zeros(n, bool), jnp.zeros((), jnp.int32))
+                return state, info, nset, jnp.zeros((), t.dtype)
+
+            new, info, nset1, dt = jax.lax.cond(active, advance, hold, None)
             r1 = search_radius(new.volume, new.x.shape[1])
             regrow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > K)
                       | (jnp.max(r1) > nset.cutoff))
@@ -130,12 +146,16 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True):
 
 def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
-        progress: bool = False, upwind: bool = True) -> ResultND:
+        progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
     central GFD scheme without upwinding; it is unstable and exists to show it).
+    ``closure``: Jacobi sweeps that close the pair areas each sweep
+    (:func:`lpjax.geometry.close`); 0 leaves them as the least-squares fit gives them.
     """
+    if not (isinstance(closure, int) and closure >= 0):
+        raise ValueError(f"closure must be a non-negative number of iterations; got {closure!r}")
     check_numerics(t_end, order, None, cfl)
     state, eos = problem.state, problem.eos
     box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (state.dim,)))
@@ -156,7 +176,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         for t_stop in stops:
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
-                fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind)
+                fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity) = out
                 status = int(status)

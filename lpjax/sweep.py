@@ -27,7 +27,8 @@ surface or with a badly conditioned fit use first order. The fallback ladder red
 pairs of a particle left non-physical at first order and then at order 0.
 
 Geometry (pairs, fits, areas) is evaluated at the mid-sweep positions x + dt/2 u_a, so
-the area in the fluxes is centred in time.
+the area in the fluxes is centred in time, and the areas are closed (sum_j A_ij = 0) by an
+antisymmetric correction (:func:`lpjax.geometry.close`; ``closure`` Jacobi sweeps, 0: off).
 """
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ import jax
 import jax.numpy as jnp
 
 from . import acoustic
-from .geometry import Geometry, build, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
+from .geometry import CLOSURE_ITERS, Geometry, build, close, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .pairs import Pairs, compact, offsets, search_radius
 from .scheme1d import admissible
@@ -109,7 +110,7 @@ def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool
 
 
 def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: str, K: int,
-          box=None, surfaces: bool = True, upwind: bool = True):
+          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS):
     """One sweep of length dt along ``axis``; returns the new state and a SweepInfo."""
     N, dim = state.x.shape
     ua = state.u[:, axis]
@@ -123,6 +124,8 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     div = gradient(pairs, geo, ua)[:, axis]
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
+    if closure:
+        A = close(pairs, A, geo.surface, closure)
     Ag = ghost_area(geo, axis)
     V, P = state.V, state.P
     rho = 1.0 / V
@@ -185,7 +188,7 @@ def sequence(dim: int, parity: int):
 
 
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
-         box=None, surfaces: bool = True, upwind: bool = True):
+         box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS):
     """One Strang-split LP step; ``parity`` (traced 0/1) picks the sweep order."""
     dim = state.x.shape[1]
 
@@ -198,7 +201,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
             cnt = jnp.zeros((), jnp.int32)
             for axis, frac in seq:
                 s_, info = sweep(s_, eos, cand, axis, frac * dt, order=order, limiter=limiter,
-                                 K=K, box=box, surfaces=surfaces, upwind=upwind)
+                                 K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure)
                 lvl = jnp.minimum(lvl, info.level)
                 ill, surf = ill | info.ill, surf | info.surface
                 cnt = jnp.maximum(cnt, info.pair_count.astype(jnp.int32))

@@ -7,7 +7,7 @@ import pytest
 
 from lpjax import neighbours, problems_nd, solver_nd, sweep
 from lpjax.errors import NonFiniteStateError, NonPhysicalStateError
-from lpjax.geometry import build, ghost_area, pair_area, sector_directions
+from lpjax.geometry import build, close, ghost_area, pair_area, sector_directions
 from lpjax.pairs import all_pairs, compact, search_radius
 
 
@@ -60,6 +60,41 @@ def test_areas_antisymmetric_and_consistent(jitter):
             np.testing.assert_allclose(A.sum(1), 0.0, atol=1e-15)
             want = np.broadcast_to(np.eye(2)[axis] * float(vol[0]), (len(A), 2))
             np.testing.assert_allclose((A[..., None] * d).sum(1) / 2, want, rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("fixed_edge", [False, True])
+def test_closure_correction_closes_and_stays_antisymmetric(fixed_edge):
+    """geometry.close on a 20%-jittered lattice with equal volumes: the least-squares
+    areas leave a closure residual sum_j A_ij of 10% of sum_j |A_ij| on average; five Jacobi
+    sweeps (the default) take it to 0.2%, and the series converges to exact closure. The
+    areas stay exactly antisymmetric. The price is in the linear consistency
+    sum_j A_ij (d_ij / 2)^T = Vol I, which neither set meets on these points: its mean error
+    goes from 2.7% to 6.2% (docs/method_nd.md). Fixed (free-surface) particles are left."""
+    x, vol, r, box = _lattice_pairs(n=16, jitter=0.2, seed=3)
+    p = all_pairs(x, r, box)
+    geo = build(p, vol, r, surfaces=False)
+    A = jnp.where(p.mask, pair_area(p, geo, 0), 0.0)
+    fixed = (x[:, 1] < 0.2) if fixed_edge else jnp.zeros(x.shape[0], bool)
+    free = ~np.asarray(fixed)
+    scale = float(jnp.mean(jnp.sum(jnp.abs(A), axis=1)))
+
+    def residual(it):
+        return np.abs(np.asarray(jnp.sum(close(p, A, fixed, it), axis=1)))[free] / scale
+
+    r0, r5, r400 = residual(0), residual(5), residual(400)
+    assert r0.mean() > 0.05  # there is something to correct
+    assert r5.mean() < 0.05 * r0.mean()
+    assert r400.max() < 1e-5  # converges to exact closure
+    Ac = close(p, A, fixed, 5)
+    j, m, Acn = np.asarray(p.j), np.asarray(p.mask), np.asarray(Ac)
+    for i in range(0, x.shape[0], 5):
+        for s in np.nonzero(m[i])[0]:
+            back = np.nonzero((j[j[i, s]] == i) & m[j[i, s]])[0]
+            assert Acn[j[i, s], back[0]] == -Acn[i, s]
+    cons = np.asarray(jnp.einsum("nk,nkb->nb", Ac, p.d)) / 2 / np.asarray(vol)[:, None]
+    assert np.abs(cons[:, 0] - 1).mean() < 0.1 and np.abs(cons[:, 1]).mean() < 0.1
+    if fixed_edge:  # a fixed particle keeps its residual unless a free neighbour's lam reaches it
+        np.testing.assert_array_equal(np.asarray(close(p, A, jnp.ones(x.shape[0], bool), 5)), np.asarray(A))
 
 
 def test_ghosts_flat_surface_isolated_and_collinear():
