@@ -160,7 +160,7 @@ def one_sided_derivative(pairs: Pairs, f, axis: int, side: int):
     return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill
 
 
-CLOSURE_ITERS = 5  # Jacobi sweeps of the closure correction (docs/method_nd.md)
+CLOSURE_ITERS = 20  # Jacobi sweeps of the closure correction (docs/method_nd.md)
 
 
 def close(pairs: Pairs, A, fixed, iters: int = CLOSURE_ITERS):
@@ -168,7 +168,7 @@ def close(pairs: Pairs, A, fixed, iters: int = CLOSURE_ITERS):
     the ``iters``-th Jacobi iterate of the graph-Laplacian problem
 
         sum_j w_ij (lam_i - lam_j) = b_i = sum_j A_ij     (particles not ``fixed``),
-        lam_i = 0                                         (``fixed``: free-surface particles),
+        lam_i = 0                                         (``fixed``: free surface, jumps),
 
     that is the truncated Neumann series lam = sum_{m < iters} (S^-1 W)^m S^-1 b,
     S_i = sum_j w_ij. A stays exactly antisymmetric (conservation is untouched) and the
@@ -178,13 +178,13 @@ def close(pairs: Pairs, A, fixed, iters: int = CLOSURE_ITERS):
     Why: the least-squares areas close only to the order to which the particles' volumes
     match their configuration. In a shear flow the residual grows to a few percent, and the
     background pressure acting on it is noise that held the Yee vortex at first order.
-    Why local and few: the residual is also the restoring force that keeps particles
-    ordered behind a shock. Removing it everywhere (a converged conjugate-gradient solve)
-    let particles clump behind the 2D Sod shock (L1 density 0.13 against 0.022 without
-    closure); each Jacobi sweep reaches one pair further, so ``iters`` sets how far a
-    correction spreads. Measured (docs/method_nd.md): Yee at 64^2 L1 |u| 1.84e-3 (off),
-    7.2e-4 (3), 5.5e-4 (8); 2D Sod at 50 per unit length 0.0223 (off), 0.0247 (5),
-    0.0299 (10), 0.037 (20). A fixed count is reverse-mode differentiable.
+    Why not everywhere: the residual is also the restoring force that keeps particles
+    ordered behind a shock. Closing it there let particles clump behind the 2D Sod shock,
+    so the sweep fixes (lam = 0) every particle with a pair across a pressure jump
+    (:func:`lpjax.sweep.jump`). Each Jacobi sweep reaches one pair further, so ``iters``
+    bounds how far a correction spreads, and the default was chosen by measurement
+    (docs/method_nd.md, "Closure of the areas"). A fixed count is reverse-mode
+    differentiable.
     """
     w = jnp.where(pairs.mask, pairs.w, 0.0)
     free = ~fixed

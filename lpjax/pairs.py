@@ -76,6 +76,24 @@ def compact(x, radius, cand, K: int, box=None) -> Pairs:
     return Pairs(j_c, m_c, d_c, w, count)
 
 
+STEP_SLACK = 1.1  # a step's pair set is found within 1.1 R_ij, then reweighted per sweep
+
+
+def refresh(p: Pairs, x, radius, box=None) -> Pairs:
+    """The same pairs at new positions and radii: offsets and weights recomputed, a pair
+    now beyond R_ij = min(r_i, r_j) keeping its slot with weight 0. The step finds its
+    pairs once (:func:`compact` within STEP_SLACK R_ij) and every sweep refreshes them at
+    its mid-sweep positions; a pair that comes within R_ij during a step from beyond
+    STEP_SLACK R_ij is missed, with a Wendland weight below 5 (1 - 1/1.1)^4 = 3e-4.
+    Symmetric as :func:`compact`: j is a pair of i exactly when i is a pair of j."""
+    N = x.shape[0]
+    rows = jnp.arange(N)[:, None]
+    d = jnp.where(p.mask[..., None], offsets(x, rows, p.j, box), 0.0)
+    R = jnp.minimum(radius[:, None], radius[p.j])
+    dist = safe_sqrt(jnp.sum(d * d, axis=-1))
+    return p._replace(d=d, w=jnp.where(p.mask, wendland(dist / R), 0.0))
+
+
 def all_pairs(x, radius, box=None) -> Pairs:
     """The exact O(N^2) twin of :func:`compact`, for tests: every particle a candidate."""
     N = x.shape[0]

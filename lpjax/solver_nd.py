@@ -25,7 +25,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import compact, search_radius
+from .pairs import STEP_SLACK, compact, search_radius
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
@@ -72,13 +72,13 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
     cutoff = margin * float(r.max())
     if box is not None:  # a periodic cell list needs three cells of cutoff (1 + skin) per side
         room = float(np.min(box)) / 3.0 * (1.0 - 1e-9)
-        cutoff = max(float(r.max()), min(cutoff, room / (1.0 + skin)))
+        cutoff = max(STEP_SLACK * float(r.max()), min(cutoff, room / (1.0 + skin)))
         skin = max(0.0, min(skin, room / cutoff - 1.0))  # still too wide: allocate says so
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box,
                                periodic=box is not None)
     if K is None:
-        cnt = int(jnp.max(compact(state.x, jnp.asarray(r, state.x.dtype), nset.idx, nset.idx.shape[1],
-                                  box).count))
+        cnt = int(jnp.max(compact(state.x, jnp.asarray(r * STEP_SLACK, state.x.dtype), nset.idx,
+                                  nset.idx.shape[1], box).count))
         K = max(8, int(math.ceil(1.3 * cnt)) + 2)
     return nset, K
 
@@ -109,7 +109,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             new, info, nset1, dt = jax.lax.cond(active, advance, hold, None)
             r1 = search_radius(new.volume, new.x.shape[1])
             regrow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > K)
-                      | (jnp.max(r1) > nset.cutoff))
+                      | (STEP_SLACK * jnp.max(r1) > nset.cutoff))
             if box is None:
                 lo = jnp.asarray(nset.origin, new.x.dtype)
                 hi = lo + jnp.asarray(nset.box, new.x.dtype)

@@ -40,7 +40,7 @@ import jax.numpy as jnp
 from . import acoustic
 from .geometry import CLOSURE_ITERS, Geometry, build, close, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
-from .pairs import Pairs, compact, offsets, search_radius
+from .pairs import STEP_SLACK, Pairs, compact, offsets, refresh, search_radius
 from .scheme1d import admissible
 from .state import Particles
 
@@ -88,6 +88,19 @@ def _smooth_extremum(pairs: Pairs, a, b, h, axis: int):
     return (blend_factor(means[0], cv) > SMOOTH_THRESHOLD) & (blend_factor(cv, means[1]) > SMOOTH_THRESHOLD)
 
 
+JUMP_RATIO = 1.5  # a pair across a pressure jump larger than this leaves the closure
+
+
+def jump(pairs: Pairs, P):
+    """Particles with a pair across a pressure jump, max(P_j / P_i, P_i / P_j) > JUMP_RATIO:
+    the closure correction leaves them (lpjax.geometry.close), since behind a shock the
+    closure residual is what keeps particles ordered (docs/method_nd.md)."""
+    Pj = P[pairs.j]
+    Pi = P[:, None]
+    big, small = jnp.maximum(Pi, Pj), jnp.minimum(Pi, Pj)
+    return jnp.any(pairs.mask & (big > JUMP_RATIO * small), axis=1)
+
+
 def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool = True):
     """(P*, u* seen by i) of every pair at one ladder level; face_* (N, K, 2) = (u_a, P)."""
     left_is_i = A > 0
@@ -110,14 +123,16 @@ def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool
 
 
 def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: str, K: int,
-          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS):
-    """One sweep of length dt along ``axis``; returns the new state and a SweepInfo."""
+          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
+          step_pairs: Pairs | None = None):
+    """One sweep of length dt along ``axis``; returns the new state and a SweepInfo.
+    ``step_pairs``: the step's pair set (:func:`lpjax.pairs.refresh`); else found here."""
     N, dim = state.x.shape
     ua = state.u[:, axis]
     x_mid = state.x.at[:, axis].add(0.5 * dt * ua)
     vol = state.volume
     radius = search_radius(vol, dim)
-    pairs = compact(x_mid, radius, cand, K, box)
+    pairs = compact(x_mid, radius, cand, K, box) if step_pairs is None else refresh(step_pairs, x_mid, radius, box)
     geo = build(pairs, vol, radius, surfaces)
     # Volumes at mid-sweep, consistent with the mid-sweep positions: the pair areas close
     # (sum_j A_ij = 0) to second order only when Vol matches the particle configuration.
@@ -125,7 +140,7 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
     if closure:
-        A = close(pairs, A, geo.surface, closure)
+        A = close(pairs, A, geo.surface | jump(pairs, state.P), closure)
     Ag = ghost_area(geo, axis)
     V, P = state.V, state.P
     rho = 1.0 / V
@@ -195,13 +210,15 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     def run(seq):
         def f(s):
             s_ = s
+            base = compact(s.x, search_radius(s.volume, dim) * STEP_SLACK, cand, K, box)
             lvl = jnp.full(s.n, order, jnp.int32)
             ill = jnp.zeros(s.n, bool)
             surf = jnp.zeros(s.n, bool)
             cnt = jnp.zeros((), jnp.int32)
             for axis, frac in seq:
                 s_, info = sweep(s_, eos, cand, axis, frac * dt, order=order, limiter=limiter,
-                                 K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure)
+                                 K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
+                                 step_pairs=base)
                 lvl = jnp.minimum(lvl, info.level)
                 ill, surf = ill | info.ill, surf | info.surface
                 cnt = jnp.maximum(cnt, info.pair_count.astype(jnp.int32))

@@ -154,7 +154,101 @@ def vacuum_disk(ns=(16, 32), dim=2, t_end=0.1, out=None):
             "bar": "mass exact, energy to 1e-10, front speed rising towards 2c/(gamma-1) with resolution"}
 
 
-CASES_ND = {"yee": yee, "sod-2d": sod_2d, "sedov": sedov, "noh": noh, "vacuum-disk": vacuum_disk,
+def gresho(ns=(32, 64, 128), t_end=1.0, out=None):
+    """Gresho-Chan vortex (gamma 5/3, rho = 1, P0 = 5, periodic unit square): L1 error of
+    v_phi over all particles (mean |v_phi - v_phi,exact|, the norm of PyClaw's reference
+    run) at t_end. Bar (the issue's aim): below PyClaw's unsplit second-order scheme at
+    equal count, 1.88e-2, 7.6e-3, 2.67e-3, 9.3e-4 at 32^2 .. 256^2 (t = 1)."""
+    pyclaw = {32: 1.88e-2, 64: 7.6e-3, 128: 2.67e-3, 256: 9.3e-4}
+    errs, info = [], []
+    for n in ns:
+        prob = problems_nd.gresho_vortex(n)
+        res = solver_nd.run(prob, t_end)
+        d = np.asarray(res.state.x) - 0.5
+        r = np.hypot(d[:, 0], d[:, 1])
+        u = np.asarray(res.state.u)
+        vphi = (-u[:, 0] * d[:, 1] + u[:, 1] * d[:, 0]) / np.where(r > 0, r, 1.0)
+        errs.append(float(np.mean(np.abs(vphi - exact_nd.gresho_state(r)[0]))))
+        info.append({"n": n, "steps": res.steps, "wall_s": res.wall_time,
+                     "energy_rel_drift": res.conservation["energy_rel_drift"],
+                     "pyclaw_t1": pyclaw.get(n)})
+    from .verify import fitted_order
+
+    if out:
+        rr = np.linspace(0, 0.7, 400)
+        _scatter_plot(out, f"Gresho t={t_end}, {ns[-1]}^2: v_phi against r", r, vphi, rr,
+                      exact_nd.gresho_state(rr)[0], "v_phi")
+    below = [e < pyclaw[n] for n, e in zip(ns, errs) if n in pyclaw] if t_end == 1.0 else []
+    return {"case": "gresho", "passed": bool(below and all(below)), "n": list(ns), "t": t_end,
+            "gamma": 5.0 / 3.0, "norm": "mean over particles of |v_phi - exact|",
+            "l1_vphi": errs, "order": fitted_order(ns, errs) if len(ns) > 1 else None, "runs": info,
+            "bar": "below PyClaw (unsplit, second order) at every equal count, t = 1"}
+
+
+def _cubic_spline_gradient(d, h):
+    """grad_i W(|x_i - x_j|, h) of the 2D cubic spline (M4), d = x_i - x_j."""
+    r = np.linalg.norm(d, axis=-1)
+    q = r / h
+    sigma = 10 / (7 * np.pi * h * h)
+    dw = np.where(q < 1, -3 * q + 2.25 * q * q, np.where(q < 2, -0.75 * (2 - q) ** 2, 0.0)) * sigma / h
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(r[..., None] > 0, dw[..., None] * d / r[..., None], 0.0)
+
+
+def disorder(ns=(16, 32, 64, 128), jitter=0.2, out=None):
+    """Gradient of f = sin(2 pi x) cos(2 pi y) on a periodic unit lattice jittered by 20% of
+    the spacing: the second-order one-sided GFD fit (lpjax.stencil + lpjax.gfd, 12 rows)
+    against the SPH kernel gradient sum_j V_j (f_j - f_i) grad W (cubic spline, h = 1.3 dx,
+    form [1] of the seminar) on the same points; RMS error of df/dx. Bar: GFD order >= 1.8,
+    SPH not converging (its error stalls at O(1) of the gradient scale)."""
+    import jax.numpy as jnp
+
+    from . import gfd, neighbours, stencil
+    from .verify import fitted_order
+
+    f = lambda p: np.sin(2 * np.pi * p[..., 0]) * np.cos(2 * np.pi * p[..., 1])  # noqa: E731
+    fx = lambda p: 2 * np.pi * np.cos(2 * np.pi * p[..., 0]) * np.cos(2 * np.pi * p[..., 1])  # noqa: E731
+    e_gfd, e_sph = [], []
+    for n in ns:
+        h = 1.0 / n
+        g = np.stack(np.meshgrid(*[(np.arange(n) + 0.5) * h] * 2, indexing="ij"), -1).reshape(-1, 2)
+        x = g + jitter * h * np.random.default_rng(n).uniform(-1, 1, g.shape)
+        nset = neighbours.allocate(jnp.asarray(x), 3.0 * h, box=1.0, periodic=True)
+        d, valid = neighbours.offsets(nset, jnp.asarray(x))
+        st = stencil.one_sided(nset.idx, d, valid, jnp.full(len(x), 3.0 * h), 0, 1, 12)
+        st = stencil.with_offsets(st, jnp.asarray(x), 1.0)
+        C, ok = gfd.operators(st.d, st.mask, 2)
+        if not bool(jnp.all(ok)):
+            raise RuntimeError("a one-sided stencil was degenerate on the jittered lattice")
+        fv = f(x)
+        df = np.where(np.asarray(st.mask), fv[np.asarray(st.idx)] - fv[:, None], 0.0)
+        e_gfd.append(float(np.sqrt(np.mean((np.einsum("nk,nk->n", np.asarray(C[:, 0, :]), df) - fx(x)) ** 2))))
+        cidx, cd, cv = np.asarray(nset.idx), np.asarray(d), np.asarray(valid)
+        dW = np.where(cv[..., None], _cubic_spline_gradient(np.where(cv[..., None], -cd, 0.0), 1.3 * h), 0.0)
+        fj = np.where(cv, fv[np.where(cv, cidx, 0)], 0.0)
+        sx = np.sum(h * h * np.where(cv, fj - fv[:, None], 0.0) * dW[..., 0], axis=1)
+        e_sph.append(float(np.sqrt(np.mean((sx - fx(x)) ** 2))))
+    o_gfd, o_sph = fitted_order(ns, e_gfd), fitted_order(ns, e_sph)
+    if out:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        fig, ax = plt.subplots(figsize=(5, 4))
+        ax.loglog(ns, e_gfd, "o-", label=f"GFD, one-sided, 2nd order (order {o_gfd:.2f})")
+        ax.loglog(ns, e_sph, "s-", label=f"SPH kernel gradient (order {o_sph:.2f})")
+        ax.set_xlabel("particles per axis")
+        ax.set_ylabel("RMS error of df/dx")
+        ax.set_title(f"gradient on a lattice jittered by {jitter:.0%}")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(out, dpi=110)
+        plt.close(fig)
+    return {"case": "disorder", "passed": bool(o_gfd >= 1.8 and o_sph < 0.5), "n": list(ns), "jitter": jitter,
+            "rms_gfd": e_gfd, "rms_sph": e_sph, "order_gfd": o_gfd, "order_sph": o_sph,
+            "bar": "GFD order >= 1.8; SPH order < 0.5 (no convergence)"}
+
+
+CASES_ND = {"gresho": gresho, "disorder": disorder, "yee": yee, "sod-2d": sod_2d, "sedov": sedov, "noh": noh, "vacuum-disk": vacuum_disk,
             "vacuum-ball": lambda out=None, **kw: vacuum_disk(dim=3, out=out, **kw)}
-QUICK_ND = {"yee": dict(ns=(32, 64)), "sod-2d": dict(n=50), "sedov": dict(n=41), "noh": dict(n=24),
+QUICK_ND = {"gresho": dict(ns=(32, 64)), "disorder": dict(ns=(16, 32, 64)), "yee": dict(ns=(32, 64)), "sod-2d": dict(n=50), "sedov": dict(n=41), "noh": dict(n=24),
             "vacuum-disk": dict(ns=(12, 24)), "vacuum-ball": dict(ns=(8, 12))}

@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from lpjax import gfd, neighbours, stencil
+from lpjax import neighbours, stencil, verify_nd
 
 
 def _jittered(n, dim, jitter=0.2, seed=0):
@@ -91,42 +91,12 @@ def test_one_sided_stencil_matches_a_plain_loop(axis, side):
         assert np.all(side * np.asarray(st.d[i])[np.asarray(st.mask[i]), axis] > 0)
 
 
-def _cubic_grad(d, h):
-    """Gradient of the 2D cubic spline kernel W(|d|), d = x_i - x_j, with respect to x_i."""
-    r = np.linalg.norm(d, axis=-1)
-    q = r / h
-    sigma = 10 / (7 * np.pi * h * h)
-    dw = np.where(q < 1, -3 * q + 2.25 * q * q, np.where(q < 2, -0.75 * (2 - q) ** 2, 0.0)) * sigma / h
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(r[..., None] > 0, dw[..., None] * d / r[..., None], 0.0)
-
-
 def test_disorder_gfd_converges_sph_does_not():
     """On a lattice jittered by 20% of the spacing, the one-sided second-order GFD gradient
     of a smooth field converges at second order; the SPH kernel gradient (form [1] of
-    the seminar) does not converge (issue 'disorder' case)."""
-    f = lambda p: np.sin(2 * np.pi * p[..., 0]) * np.cos(2 * np.pi * p[..., 1])  # noqa: E731
-    fx = lambda p: 2 * np.pi * np.cos(2 * np.pi * p[..., 0]) * np.cos(2 * np.pi * p[..., 1])  # noqa: E731
-    ns_, eg, es = [16, 32, 64], [], []
-    for n in ns_:
-        x, h = _jittered(n, 2, seed=n)
-        st, cidx, cd = _stencils(x, h, 0, 1, 12, box=1.0)
-        C, ok = gfd.operators(st.d, st.mask, 2)
-        assert bool(jnp.all(ok))
-        fv = f(x)
-        df = np.where(np.asarray(st.mask), fv[np.asarray(st.idx)] - fv[:, None], 0.0)
-        gx = np.einsum("nk,nk->n", np.asarray(C[:, 0, :]), df)
-        eg.append(np.sqrt(np.mean((gx - fx(x)) ** 2)))
-        # SPH gradient with h_sph = 1.3 dx over the same candidates (mass/rho = dx^2)
-        hs = 1.3 * h
-        valid = cidx < len(x)
-        dW = _cubic_grad(np.where(valid[..., None], -cd, 0.0), hs)  # x_i - x_j = -d
-        dW = np.where(valid[..., None], dW, 0.0)
-        fj = np.where(valid, fv[np.where(valid, cidx, 0)], 0.0)
-        sx = np.sum(h * h * (fj - fv[:, None]) * dW[..., 0], axis=1)
-        es.append(np.sqrt(np.mean((sx - fx(x)) ** 2)))
-    o_gfd = -np.polyfit(np.log(ns_), np.log(eg), 1)[0]
-    o_sph = -np.polyfit(np.log(ns_), np.log(es), 1)[0]
-    assert o_gfd > 1.8, (eg, o_gfd)
-    assert o_sph < 0.5 and es[-2] / es[-1] < 1.2, (es, o_sph)  # stalls at O(1) error
-    assert es[-1] > 5 * eg[-1]
+    the seminar) does not converge (issue 'disorder' case, lpjax.verify_nd.disorder)."""
+    r = verify_nd.disorder(ns=(16, 32, 64))
+    assert r["order_gfd"] > 1.8, r
+    assert r["order_sph"] < 0.5 and r["rms_sph"][-2] / r["rms_sph"][-1] < 1.2, r  # stalls at O(1) error
+    assert r["rms_sph"][-1] > 5 * r["rms_gfd"][-1]
+    assert r["passed"]
