@@ -22,7 +22,7 @@ its own):
   alone as well, with how many steps of the timed chunks actually rebuilt the list;
 * peak memory = the process's maximum resident set (ru_maxrss) at the end.
 
-Run:  python experiments/bench_nd.py            (full, about 15 min on this 2-core CPU)
+Run:  python experiments/bench_nd.py --repeats 1   (full, 29 min on this 2-core CPU; docs numbers)
       python experiments/bench_nd.py --quick    (N = 1e4 only, about 3 min)
 Prints a markdown table and writes JSON to experiments/results/bench_nd.json
 (bench_nd_quick.json with --quick).
