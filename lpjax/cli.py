@@ -10,6 +10,7 @@
                     [--start NAME=V,...] [--bounds NAME=LO:HI,...] [--holdout 0,3]
                     [--iterations N] [--method gauss-newton|adam] [key=value ...]
     lpjax tradeoff CASE|all [--quick] [--output-dir DIR]
+    lpjax stability [CASE ...] [--quick] [--output-dir DIR]
     lpjax list
 
 CONFIG is a path, or the name of a case in ``configs/`` (``lpjax run sod``). Overrides
@@ -95,6 +96,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where the outputs go (default: runs/tradeoff)")
     p.set_defaults(func=_cmd_tradeoff)
 
+    p = sub.add_parser("stability", help="stability at the extremes: each case's outcome and error",
+                       description=(
+        "Run the extreme cases (lpjax.stability, docs/stability.md) with each of their methods and "
+        "classify every run: ok (within the stated error), inaccurate, stopped (with the step, time "
+        "and particle), refused, or nan (a defect). Writes stability.json and stability.md; exits "
+        "with status 1 when a run returned NaN."))
+    p.add_argument("cases", metavar="CASE", nargs="*", help="case names (default: all)")
+    p.add_argument("--quick", action="store_true", help="the quick resolutions")
+    p.add_argument("--output-dir", metavar="DIR", default="runs/stability",
+                   help="where the outputs go (default: runs/stability)")
+    p.set_defaults(func=_cmd_stability)
+
     p = sub.add_parser("list", help="list the case files in configs/")
     p.set_defaults(func=_cmd_list)
     return parser
@@ -172,6 +185,18 @@ def _cmd_tradeoff(args) -> int:
         tradeoff.get_case(args.case)  # ValueError naming the valid cases
     tradeoff.run_case(args.case, quick=args.quick, output_dir=args.output_dir)
     return 0
+
+
+def _cmd_stability(args) -> int:
+    from . import stability
+
+    unknown = [c for c in args.cases if c not in stability.CASES]
+    if unknown:
+        raise ValueError(f"unknown stability case(s) {', '.join(unknown)}; valid: {', '.join(stability.CASES)}")
+    rows = stability.run_all(quick=args.quick, cases=args.cases or None, echo=True)
+    paths = stability.write_outputs(rows, args.output_dir)
+    print(f"wrote {paths['md']} and {paths['json']}")
+    return 1 if any(r["outcome"] == "nan" for r in rows) else 0
 
 
 def _pairs(text: str, what: str) -> dict:

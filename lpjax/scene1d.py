@@ -3,7 +3,7 @@
 A case file has three sections (see ``configs/`` for examples)::
 
     scene:      what is simulated (kind, states, domain, boundaries, gamma, n, t_end)
-    numerics:   how (scheme, order, cfl, limiter, precision, chunk)
+    numerics:   how (method lp|sph, scheme, order, cfl, limiter, precision, chunk; sph options)
     output:     where to (dir, name, snapshots, plot, progress)
 
 ``scene.kind`` decides which scene keys are used; a key is required only by the kinds
@@ -85,12 +85,22 @@ SCHEMA = {
         "t_end": Required(float, doc="final time"),
     },
     "numerics": {
+        "method": Choice("lp", "sph"),
         "scheme": Choice("conservative", "pressure"),
         "order": Choice(2, 1),
         "cfl": 0.5,
         "limiter": Choice("extremum", "vanleer", "none"),
         "precision": Choice("float64", "float32"),
         "chunk": 256,
+        "sph": {  # used only with method: sph (lpjax.sph.run's options)
+            "kernel": Choice("m4", "quintic", "wendland_c2", "wendland_c4"),
+            "momentum": Choice("symmetric", "pair_sum", "difference"),
+            "eta": None,
+            "alpha": 1.0,
+            "beta": 2.0,
+            "switch": Choice("none", "balsara"),
+            "integrator": "heun",
+        },
     },
     "output": {
         "dir": "runs",
@@ -447,7 +457,8 @@ def headline(cfg: Mapping, problem: Problem, result, exact=None) -> dict:
         "mass_rel_change": float(c["mass_rel_change"]),
         "energy_rel_change": float(c["energy_rel_change"]),
         "steps": int(result.steps), "wall_time_s": float(result.wall_time),
-        "kind": s["kind"], "momentum_rel_change": float(c["momentum_rel_change"]),
+        "kind": s["kind"], "method": cfg["numerics"]["method"],
+        "momentum_rel_change": float(c.get("momentum_rel_change", c["momentum_rel_drift"])),
         "momentum_rel_drift": float(c["momentum_rel_drift"]),
         "energy_rel_drift": float(c["energy_rel_drift"]),
         "l1_mass_fraction": frac, "exact": note, "boundary": list(s["boundary"]),
@@ -502,6 +513,16 @@ def _plot(cfg, problem, result, exact, path: Path) -> None:
                   f"{s['name']} ({s['kind']}), n = {problem.state.n}, t = {result.t:.4g}")
 
 
+def _run_sph(problem, t_end, nm, output_times, on_output):
+    """The SPH baseline (lpjax.sph.run) on the case's problem, with numerics.cfl and the
+    options of numerics.sph."""
+    from . import sph
+
+    o = dict(nm["sph"])
+    o["switch"] = None if o["switch"] == "none" else o["switch"]
+    return sph.run(problem, t_end, cfl=nm["cfl"], output_times=output_times, on_output=on_output, **o)
+
+
 def run_case(cfg: Mapping, restart=None, *, echo: bool = True):
     """Run a case and write its outputs; returns ``(Result, run_dir)``.
 
@@ -524,6 +545,8 @@ def run_case(cfg: Mapping, restart=None, *, echo: bool = True):
 
     w0 = _time.perf_counter()
     cfg = resolve(cfg)
+    if restart is not None and cfg["numerics"]["method"] == "sph":
+        raise ConfigError("restart is for LP runs; numerics.method sph starts from the scene's state")
     problem = build_problem(cfg)
     t_end = cfg["scene"]["t_end"]
     schedule = output_times(cfg)
@@ -561,11 +584,14 @@ def run_case(cfg: Mapping, restart=None, *, echo: bool = True):
 
     nm = cfg["numerics"]
     try:
-        result = run(problem, t_end, order=nm["order"], scheme=nm["scheme"], cfl=nm["cfl"],
-                     limiter=nm["limiter"], chunk=nm["chunk"],
-                     output_times=[schedule[i] for i in later], on_output=on_output,
-                     progress=cfg["output"]["progress"], state=state, t_start=t0,
-                     step_start=step0)
+        if nm["method"] == "sph":
+            result = _run_sph(problem, t_end, nm, [schedule[i] for i in later], on_output)
+        else:
+            result = run(problem, t_end, order=nm["order"], scheme=nm["scheme"], cfl=nm["cfl"],
+                         limiter=nm["limiter"], chunk=nm["chunk"],
+                         output_times=[schedule[i] for i in later], on_output=on_output,
+                         progress=cfg["output"]["progress"], state=state, t_start=t0,
+                         step_start=step0)
     finally:
         lpio.write_xdmf(run_dir)  # also for what was written before a breakdown
     exact = exact_solution(cfg, problem, result.t)

@@ -296,7 +296,7 @@ def stable_dt(state: Particles, eos, cand, cfl, box=None):
     d = offsets(state.x, jnp.arange(N)[:, None], j, box)
     near = valid & (jnp.sum(d * d, axis=-1) < (r * r)[:, None])
     du = safe_sqrt(jnp.sum((state.u[j] - state.u[:, None, :]) ** 2, axis=-1))  # |du| = 0 at rest: no NaN gradient
-    dumax = jnp.max(jnp.where(near, du, 0.0), axis=1)
+    dumax = jnp.max(jnp.where(near, du, 0.0), axis=1, initial=0.0)  # initial: no candidates at all (N = 1)
     speed = eos.sound_speed(state.P, state.V) + dumax
     ratio = jnp.where(speed > 0, h / jnp.where(speed > 0, speed, 1.0), jnp.inf)
     return cfl * jnp.min(ratio)

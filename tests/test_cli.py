@@ -72,12 +72,37 @@ def test_run_by_name_with_t_end_then_restart_from_stored_config(tmp_path, capsys
     np.testing.assert_allclose(a.fields["rho"], b.fields["rho"], rtol=0, atol=1e-12)
 
 
+def test_run_sod_with_the_sph_baseline(tmp_path, capsys):
+    """numerics.method=sph runs the same case with lpjax.sph (equal-mass particles, M4,
+    the symmetric form, Monaghan's viscosity): the same outputs, an L1 density error of
+    a first-order-accurate method at n = 100 (docs/sph.md: 1.5e-2 at 100 particles), and
+    energy conserved to the integrator's error. A restart is refused (SPH starts from the
+    scene's state)."""
+    args = ("run", SOD, "numerics.method=sph", "scene.n=100", "scene.layout=equal-mass", "output.snapshots=1",
+            "numerics.cfl=0.3", "--output-dir", tmp_path, "--no-progress")
+    rc, out, err = run_cli(capsys, *args)
+    assert rc == 0, err
+    h = json.loads(out.strip().splitlines()[-1])
+    assert h["method"] == "sph" and h["t"] == 0.2
+    assert 0 < h["l1_rho"] < 0.02
+    assert abs(h["mass_rel_change"]) < 1e-14 and abs(h["energy_rel_change"]) < 1e-3
+    d = only_dir(tmp_path)
+    assert [p.name for p in list_snapshots(d)] == ["snap_00000.h5", "snap_00001.h5"]
+    assert read_snapshot(d / "snap_00001.h5").time == 0.2
+    rc, out, err = run_cli(capsys, "run", "--restart", d / "snap_00000.h5", "numerics.method=sph",
+                           "--output-dir", tmp_path / "r")
+    assert rc == 2 and "restart is for LP runs" in err
+    rc, out, err = run_cli(capsys, "run", SOD, "numerics.method=sph", "numerics.sph.kernel=gauss",
+                           "--output-dir", tmp_path / "bad")
+    assert rc == 2 and "numerics.sph.kernel" in err
+
+
 def test_unknown_key_fails_naming_key_and_valid_keys(tmp_path, capsys):
     rc, out, err = run_cli(capsys, "run", SOD, "numerics.cfll=0.3", "--output-dir", tmp_path)
     assert rc == 2
     assert err.startswith("lpjax: error: ") and "Traceback" not in err
     assert "'numerics.cfll'" in err
-    assert "cfl, chunk, limiter, order, precision, scheme" in err
+    assert "cfl, chunk, limiter, method, order, precision, scheme, sph" in err
     assert not any(tmp_path.iterdir())  # nothing written
 
 

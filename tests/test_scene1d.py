@@ -99,7 +99,7 @@ def test_missing_t_end_and_unknown_key_in_a_file(tmp_path):
     with pytest.raises(ConfigError, match="missing required config key 'scene.t_end'"):
         scene1d.load_case(f)
     with pytest.raises(ConfigError, match=r"'numerics.cf'.*valid keys under 'numerics': "
-                                          r"cfl, chunk, limiter, order, precision, scheme"):
+                                          r"cfl, chunk, limiter, method, order, precision, scheme, sph"):
         scene1d.load_case(f, ["scene.t_end=1", "numerics.cf=0.3"])
 
 
