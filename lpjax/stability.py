@@ -49,8 +49,8 @@ class Extreme:
     the outcome and conservation are the test). The 1D shock and vacuum cases' bars are
     twice LP order 1's error at the quick resolution, rounded up (docs/stability.md): LP
     order 2 must stay within them at both resolutions, at any precision;
-    ``expect`` the outcome of the LP rows: "ok" or "refused" (the tests require it), or
-    "inaccurate" (a known defect, stated in ``why``; the tests mark it as expected to fail).
+    ``expect`` the outcome of the LP rows: "ok", "refused" or "stopped" (the tests require
+    it), or "inaccurate" (a known defect, stated in ``why``).
     """
 
     name: str
@@ -276,9 +276,28 @@ def _points_build(x):
     return build
 
 
+def _acoustic_error(res, prob):
+    """Mean over particles of |u_n / (c0 a) - sin(k (x_n - c0 t))|: the wave's error in
+    units of its amplitude (x_n, u_n along the wave)."""
+    k, e, c0, a = (prob.meta[q] for q in ("k", "direction", "c0", "amplitude"))
+    xs = np.asarray(res.state.x, float) @ np.asarray(e)
+    un = np.asarray(res.state.u, float) @ np.asarray(e) / (c0 * a)
+    return float(np.mean(np.abs(un - np.sin(k * (xs - c0 * res.t)))))
+
+
 def _cases_nd() -> list:
     from . import problems_nd
     out = []
+    periods = 8.0 / np.sqrt(1.4)  # eight periods of the unit-wavelength wave, c0 = sqrt(1.4)
+    for label, upwind in (("acoustic-2d", True), ("central-2d", False)):
+        out.append(Extreme(label, "acoustic wave (amplitude 1e-3), 16^2 periodic, eight periods"
+                           + ("" if upwind else ", central GFD fluxes without upwinding"),
+                           build=lambda n, p, s: problems_nd.acoustic_wave_2d(n, amplitude=1e-3, precision=p),
+                           t_end=periods, error=_acoustic_error, measure="mean |u_n / (c0 a) - exact|", bar=0.3,
+                           methods=("lp2",), dim=2, n=16, options={} if upwind else {"upwind": False},
+                           expect="ok" if upwind else "stopped",
+                           why="the seminar: an accurate central GFD scheme without upwinding blows up; "
+                               "the LP upwind scheme stays stable. The blow-up must be stopped, not returned"))
     out.append(Extreme("noh-2d", "Noh 2D: a cold disk imploding at unit speed (density 1 -> 16), t = 0.6",
                        build=lambda n, p, s: problems_nd.noh(n, dim=2, precision=p), t_end=0.6,
                        error=_noh_error, measure="|post-shock density / 16 - 1|", bar=0.05,
@@ -378,8 +397,11 @@ def run_row(case: Extreme | str, method: str, *, quick: bool = False) -> dict:
 
 
 def run_all(*, quick: bool = False, cases=None, echo: bool = False) -> list:
+    from .tradeoff import clear_compile_caches
+
     rows = []
     for name in (cases or CASES):
+        clear_compile_caches()  # compiled steps pile up over ~40 runs (LLVM ran out of memory)
         case = CASES[name]
         for method in case.methods:
             r = run_row(case, method, quick=quick)

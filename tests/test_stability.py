@@ -68,6 +68,17 @@ def test_uniform_flow_on_random_points():
     assert row["error"] <= case.bar, row
 
 
+def test_central_gfd_blow_up_is_stopped_upwind_lp_is_within_its_bar():
+    """The seminar's observation: without upwinding the accurate central GFD scheme blows
+    up. The run stops itself with a NonPhysicalStateError naming step, time and
+    particle; the LP upwind scheme on the same wave stays within its bar."""
+    case = stability.CASES["central-2d"]
+    row = stability.run_row(case, "lp2")
+    _check(row, case)
+    assert "at step" in row["diagnostic"] and "particle" in row["diagnostic"]
+    _check(stability.run_row("acoustic-2d", "lp2"), stability.CASES["acoustic-2d"])
+
+
 @pytest.mark.parametrize("name", ["isolated-2d", "collinear-2d"])
 def test_degenerate_neighbourhoods_in_2d(name):
     case = stability.CASES[name]
