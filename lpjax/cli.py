@@ -100,8 +100,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description=(
         "Run the extreme cases (lpjax.stability, docs/stability.md) with each of their methods and "
         "classify every run: ok (within the stated error), inaccurate, stopped (with the step, time "
-        "and particle), refused, or nan (a defect). Writes stability.json and stability.md; exits "
-        "with status 1 when a run returned NaN."))
+        "and particle), refused, or nan / error (a defect). Writes stability.json and stability.md; "
+        "exits with status 1 when a run returned NaN or raised an unexpected error."))
     p.add_argument("cases", metavar="CASE", nargs="*", help="case names (default: all)")
     p.add_argument("--quick", action="store_true", help="the quick resolutions")
     p.add_argument("--output-dir", metavar="DIR", default="runs/stability",
@@ -196,7 +196,7 @@ def _cmd_stability(args) -> int:
     rows = stability.run_all(quick=args.quick, cases=args.cases or None, echo=True)
     paths = stability.write_outputs(rows, args.output_dir)
     print(f"wrote {paths['md']} and {paths['json']}")
-    return 1 if any(r["outcome"] == "nan" for r in rows) else 0
+    return 1 if any(r["outcome"] in ("nan", "error") for r in rows) else 0
 
 
 def _pairs(text: str, what: str) -> dict:

@@ -12,6 +12,8 @@ beta = 2). A row's outcome is one of
   non-physical state at a named step, time and particle);
 - ``refused``: the input was refused before the run (``ValueError`` with the reason);
 - ``nan``: it returned non-finite values. This is a defect; the tests fail on it.
+- ``error``: any other exception (a ``ValueError`` raised below lpjax's own checks
+  included). Also a defect.
 
 ``lpjax stability [--quick] --output-dir DIR`` runs every case and writes
 ``stability.json`` and ``stability.md`` (the table of docs/stability.md).
@@ -21,6 +23,7 @@ from __future__ import annotations
 import json
 import os
 import time as _time
+import traceback
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -36,7 +39,7 @@ from .problems import Problem, riemann_problem, two_material_riemann, vacuum_col
 from .riemann_exact import ExactRiemannSolver, Side
 from .state import Particles
 
-OUTCOMES = ("ok", "inaccurate", "stopped", "refused", "nan")
+OUTCOMES = ("ok", "inaccurate", "stopped", "refused", "nan", "error")
 METHODS = {"lp1": "LP order 1", "lp2": "LP order 2", "sph": "SPH m4/symmetric"}
 
 
@@ -377,10 +380,14 @@ def run_row(case: Extreme | str, method: str, *, quick: bool = False) -> dict:
     try:
         prob = case.build(n, case.precision, method)
         res = _run(case, method, prob)
-    except ValueError as e:
-        row.update(outcome="refused", diagnostic=str(e))
     except LPError as e:
         row.update(outcome="stopped", diagnostic=str(e))
+    except ValueError as e:  # a refusal is lpjax's own check; a ValueError from deeper down is a defect
+        tb = traceback.extract_tb(e.__traceback__)
+        ours = bool(tb) and os.path.dirname(os.path.abspath(__file__)) in os.path.abspath(tb[-1].filename)
+        row.update(outcome="refused" if ours else "error", diagnostic=str(e) if ours else _describe(e))
+    except Exception as e:  # noqa: BLE001 - recorded as a defect, never hidden
+        row.update(outcome="error", diagnostic=_describe(e))
     else:
         c = res.conservation
         row.update(steps=int(res.steps), t=float(res.t), mass_rel_drift=float(c["mass_rel_drift"]),
@@ -394,6 +401,10 @@ def run_row(case: Extreme | str, method: str, *, quick: bool = False) -> dict:
             row["outcome"] = "ok" if ok else "inaccurate"
     row["wall_s"] = _time.perf_counter() - w0
     return row
+
+
+def _describe(e: Exception) -> str:
+    return f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
 
 
 def run_all(*, quick: bool = False, cases=None, echo: bool = False) -> list:
