@@ -108,8 +108,8 @@ def main():
     a = ap.parse_args()
     t_gresho = 0.5 if a.quick else 1.0
     rows = []
+    pyclaw_sod(100)  # warm: the imports and first calls are not timed
     for n in (100, 200, 400, 800):
-        pyclaw_sod(n)  # warm (imports)
         err, wall = pyclaw_sod(n)
         rows.append({"case": "sod", "code": "PyClaw (Roe, MC)", "n": n, "error": err, "wall_s": wall})
         rows.append({"case": "sod", **lp_row("sod", n, True)})

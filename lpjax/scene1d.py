@@ -458,7 +458,7 @@ def headline(cfg: Mapping, problem: Problem, result, exact=None) -> dict:
         "energy_rel_change": float(c["energy_rel_change"]),
         "steps": int(result.steps), "wall_time_s": float(result.wall_time),
         "kind": s["kind"], "method": cfg["numerics"]["method"],
-        "momentum_rel_change": float(c.get("momentum_rel_change", c["momentum_rel_drift"])),
+        "momentum_rel_change": float(c["momentum_rel_change"]),
         "momentum_rel_drift": float(c["momentum_rel_drift"]),
         "energy_rel_drift": float(c["energy_rel_drift"]),
         "l1_mass_fraction": frac, "exact": note, "boundary": list(s["boundary"]),

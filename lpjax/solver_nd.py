@@ -275,5 +275,5 @@ def _conservation(init, final, boundary_input=(0.0, 0.0)):
         if k.startswith("momentum"):
             rep["initial"][k], rep["final"][k] = init[k], final[k]
             rep[f"{k}_change"] = final[k] - init[k]
-            rep[f"{k}_rel_drift"] = (final[k] - init[k]) / scale
+            rep[f"{k}_rel_change"] = rep[f"{k}_rel_drift"] = (final[k] - init[k]) / scale
     return rep

@@ -38,6 +38,7 @@ from .materials import Mercury
 from .problems import Problem, riemann_problem, two_material_riemann, vacuum_column
 from .riemann_exact import ExactRiemannSolver, Side
 from .state import Particles
+from .verify import l1_density_error
 
 OUTCOMES = ("ok", "inaccurate", "stopped", "refused", "nan", "error")
 METHODS = {"lp1": "LP order 1", "lp2": "LP order 2", "sph": "SPH m4/symmetric"}
@@ -82,8 +83,7 @@ def _rel_l1_density(exact: ExactRiemannSolver, x0: float, window=(-np.inf, np.in
         x, rho, m = (np.asarray(a, float) for a in (res.state.x, res.state.rho, res.state.m))
         sel = (x >= window[0]) & (x <= window[1])
         rho_e = exact.solution(x[sel], res.t, x0)[0]
-        w = m[sel] / rho[sel]
-        return float(np.sum(np.abs(rho[sel] - rho_e) * w) / np.sum(rho_e * w))
+        return l1_density_error(rho[sel], rho_e, m[sel]) / float(np.sum(rho_e * m[sel] / rho[sel]))
     return err
 
 
@@ -93,11 +93,10 @@ def _rel_density_per_material(exact: ExactRiemannSolver, x0: float):
     of a 1e4 density ratio (one L1 norm of rho would see only the heavy side)."""
     def err(res, prob):
         x, rho, m = (np.asarray(a, float) for a in (res.state.x, res.state.rho, res.state.m))
-        w = m / rho
         rho_e = exact.solution(x, res.t, x0)[0]
         nl = prob.meta["n_left"]
-        return float(max(np.sum(np.abs(rho - rho_e)[s] * w[s]) / np.sum(rho_e[s] * w[s])
-                         for s in (slice(0, nl), slice(nl, None))))
+        return max(l1_density_error(rho[s], rho_e[s], m[s]) / float(np.sum(rho_e[s] * m[s] / rho[s]))
+                   for s in (slice(0, nl), slice(nl, None)))
     return err
 
 
@@ -206,20 +205,15 @@ CASES = {c.name: c for c in _cases_1d()}
 
 # ----------------------------------------------------------------------------- 2D cases
 def _noh_error(res, prob):
-    """|median density on 0.08 < r < 0.16 / 16 - 1| (lpjax.verify_nd.noh's plateau)."""
-    r = np.linalg.norm(np.asarray(res.state.x, float), axis=1)
-    rho = np.asarray(res.state.rho, float)
-    return float(abs(np.median(rho[(r > 0.08) & (r < 0.16)]) / 16.0 - 1))
+    """|post-shock density / 16 - 1| (lpjax.verify_nd.noh's plateau)."""
+    from .verify_nd import noh_post_shock_density
+    return abs(noh_post_shock_density(res.state) / 16.0 - 1)
 
 
 def _gresho_error(res, prob):
     """Mean over particles of |v_phi - exact| (the norm of ``lpjax verify gresho``)."""
-    from .exact_nd import gresho_state
-    d = np.asarray(res.state.x, float) - 0.5
-    r = np.hypot(d[:, 0], d[:, 1])
-    u = np.asarray(res.state.u, float)
-    vphi = (-u[:, 0] * d[:, 1] + u[:, 1] * d[:, 0]) / np.where(r > 0, r, 1.0)
-    return float(np.mean(np.abs(vphi - gresho_state(r)[0])))
+    from .verify_nd import gresho_error
+    return gresho_error(res.state)
 
 
 def _vacuum_disk_error(res, prob):
@@ -351,18 +345,9 @@ def _finite(res) -> bool:
 
 
 def _run(case: Extreme, method: str, prob):
-    cfl = case.cfl
-    if method == "sph":
-        from . import sph
-        return sph.run(prob, case.t_end, cfl=0.3 if cfl is None else cfl, max_steps=200_000, **case.options)
-    order = 1 if method == "lp1" else 2
-    if case.dim == 1:
-        from .solver import run
-        return run(prob, case.t_end, order=order, cfl=0.5 if cfl is None else cfl, max_steps=200_000,
-                   **case.options)
-    from .solver_nd import run
-    return run(prob, case.t_end, order=order, cfl=0.4 if cfl is None else cfl, max_steps=200_000,
-               **case.options)
+    from .tradeoff import run_method
+    default = 0.3 if method == "sph" else (0.5 if case.dim == 1 else 0.4)  # each solver's default CFL
+    return run_method(method, prob, case.t_end, cfl=default if case.cfl is None else case.cfl, **case.options)
 
 
 def run_row(case: Extreme | str, method: str, *, quick: bool = False) -> dict:

@@ -288,12 +288,8 @@ def _gresho_build(n, prec):
 
 
 def _gresho_error(res, prob, ctx):
-    from .exact_nd import gresho_state
-    d = np.asarray(res.state.x, float) - 0.5
-    r = np.hypot(d[:, 0], d[:, 1])
-    u = np.asarray(res.state.u, float)
-    vphi = (-u[:, 0] * d[:, 1] + u[:, 1] * d[:, 0]) / np.where(r > 0, r, 1.0)
-    return float(np.mean(np.abs(vphi - gresho_state(r)[0])))
+    from .verify_nd import gresho_error
+    return gresho_error(res.state)
 
 
 def _gresho_quick():
@@ -427,18 +423,23 @@ def _t_end(case: Case, quick: bool) -> float:
     return case.t_end_quick if (quick and case.t_end_quick is not None) else case.t_end
 
 
-def _run_once(case: Case, s, prob, t_end, max_steps=200_000):
-    o = dict(s["options"])
-    cfl = s["cfl"] if s["cfl"] is not None else (0.3 if s["solver"] == "sph" else case.lp_cfl)
-    if s["solver"] == "sph":
+def run_method(method: str, prob, t_end, *, cfl, max_steps=200_000, **options):
+    """Run ``prob`` with "lp1", "lp2" (lpjax.solver.run for a 1D Problem, solver_nd.run
+    otherwise) or "sph" (lpjax.sph.run)."""
+    if method == "sph":
         from . import sph
-        return sph.run(prob, t_end, cfl=cfl, max_steps=max_steps, **o)
-    order = 1 if s["solver"] == "lp1" else 2
-    if case.dim == 1:
+        return sph.run(prob, t_end, cfl=cfl, max_steps=max_steps, **options)
+    from .problems import Problem
+    if isinstance(prob, Problem):
         from .solver import run
     else:
         from .solver_nd import run
-    return run(prob, t_end, order=order, cfl=cfl, max_steps=max_steps, **o)
+    return run(prob, t_end, order=1 if method == "lp1" else 2, cfl=cfl, max_steps=max_steps, **options)
+
+
+def _run_once(case: Case, s, prob, t_end, max_steps=200_000):
+    cfl = s["cfl"] if s["cfl"] is not None else (0.3 if s["solver"] == "sph" else case.lp_cfl)
+    return run_method(s["solver"], prob, t_end, cfl=cfl, max_steps=max_steps, **s["options"])
 
 
 def clear_compile_caches() -> None:

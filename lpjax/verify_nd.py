@@ -109,6 +109,27 @@ def sedov(n=61, dim=2, t_end=0.5, out=None):
             "diagnostics": res.diagnostics, "bar": "|R - R_exact| / R_exact <= 2%"}
 
 
+def gresho_vphi(state):
+    """(r, v_phi) of every particle about the Gresho vortex's centre (0.5, 0.5)."""
+    d = np.asarray(state.x, float) - 0.5
+    r = np.hypot(d[:, 0], d[:, 1])
+    u = np.asarray(state.u, float)
+    return r, (-u[:, 0] * d[:, 1] + u[:, 1] * d[:, 0]) / np.where(r > 0, r, 1.0)
+
+
+def gresho_error(state) -> float:
+    """Mean over particles of |v_phi - v_phi,exact| (the norm of PyClaw's reference run)."""
+    r, vphi = gresho_vphi(state)
+    return float(np.mean(np.abs(vphi - exact_nd.gresho_state(r)[0])))
+
+
+def noh_post_shock_density(state) -> float:
+    """Median density on 0.08 < r < 0.16, inside the shock (r = 0.2 at t = 0.6)."""
+    r = np.linalg.norm(np.asarray(state.x, float), axis=1)
+    rho = np.asarray(state.rho, float)
+    return float(np.median(rho[(r > 0.08) & (r < 0.16)]))
+
+
 def noh(n=40, t_end=0.6, out=None):
     """Noh 2D (gamma 5/3, u0 = 1): post-shock density against the exact 16, shock at
     r = 0.2 at t = 0.6; the wall-heating dip is the density deficit near the centre."""
@@ -116,7 +137,7 @@ def noh(n=40, t_end=0.6, out=None):
     res = solver_nd.run(prob, t_end)
     r = np.linalg.norm(np.asarray(res.state.x), axis=1)
     rho = np.asarray(res.state.rho)
-    plateau = float(np.median(rho[(r > 0.08) & (r < 0.16)]))
+    plateau = noh_post_shock_density(res.state)
     dip = float(rho[r < 0.04].mean()) if np.any(r < 0.04) else float("nan")
     if out:
         rr = np.linspace(1e-3, 0.8, 400)
@@ -164,11 +185,8 @@ def gresho(ns=(32, 64, 128), t_end=1.0, out=None):
     for n in ns:
         prob = problems_nd.gresho_vortex(n)
         res = solver_nd.run(prob, t_end)
-        d = np.asarray(res.state.x) - 0.5
-        r = np.hypot(d[:, 0], d[:, 1])
-        u = np.asarray(res.state.u)
-        vphi = (-u[:, 0] * d[:, 1] + u[:, 1] * d[:, 0]) / np.where(r > 0, r, 1.0)
-        errs.append(float(np.mean(np.abs(vphi - exact_nd.gresho_state(r)[0]))))
+        r, vphi = gresho_vphi(res.state)
+        errs.append(gresho_error(res.state))
         info.append({"n": n, "steps": res.steps, "wall_s": res.wall_time,
                      "energy_rel_drift": res.conservation["energy_rel_drift"],
                      "pyclaw_t1": pyclaw.get(n)})
