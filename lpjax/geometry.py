@@ -208,3 +208,43 @@ def close(pairs: Pairs, A, fixed, iters: int = CLOSURE_ITERS):
 
     lam = jax.lax.fori_loop(0, iters, jacobi, jnp.zeros_like(b))
     return A + w * (lam[pairs.j] - lam[:, None])
+
+
+def close_exact(pairs: Pairs, A, fixed, iters: int):
+    """Close the pair areas of one axis to solver precision: A_ij + w_ij (lam_j - lam_i)
+    with lam from ``iters`` Jacobi-preconditioned conjugate-gradient iterations on the
+    graph-Laplacian problem of :func:`close` (lam = 0 on ``fixed`` particles). The
+    system is symmetric positive semi-definite; in a periodic box its null space is the
+    constants, and b (sum_j A_ij, whose total vanishes by antisymmetry) is orthogonal to
+    it, so CG converges; once the preconditioned residual is at round-off the iterate is
+    held (CG continued past convergence on the singular system drifts). A fixed count
+    keeps it reverse-mode differentiable."""
+    w = jnp.where(pairs.mask, pairs.w, 0.0)
+    free = ~fixed
+    b = jnp.where(free, jnp.sum(A, axis=1), 0.0)
+    S = jnp.sum(w, axis=1)
+    Minv = jnp.where(free & (S > 0), 1.0 / jnp.where(S > 0, S, 1.0), 0.0)
+
+    def L(lam):
+        lam = jnp.where(free, lam, 0.0)
+        return jnp.where(free, S * lam - jnp.sum(w * lam[pairs.j], axis=1), 0.0)
+
+    z0 = Minv * b
+    rz0 = jnp.sum(b * z0)
+    stop = (10 * jnp.finfo(b.dtype).eps) ** 2 * rz0  # converged: further steps only add round-off
+
+    def cg(_, carry):
+        lam, r, p, rz = carry
+        go = rz > stop
+        Lp = L(p)
+        pLp = jnp.sum(p * Lp)
+        alpha = jnp.where(go & (pLp > 0), rz / jnp.where(pLp > 0, pLp, 1.0), 0.0)
+        lam = lam + alpha * p
+        r = r - alpha * Lp
+        z = Minv * r
+        rz1 = jnp.where(go, jnp.sum(r * z), rz)
+        beta = jnp.where(rz > 0, rz1 / jnp.where(rz > 0, rz, 1.0), 0.0)
+        return lam, r, jnp.where(go, z + beta * p, p), rz1
+
+    lam, *_ = jax.lax.fori_loop(0, iters, cg, (jnp.zeros_like(b), b, z0, rz0))
+    return A + w * (lam[pairs.j] - lam[:, None])

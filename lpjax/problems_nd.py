@@ -192,9 +192,29 @@ def wall_reflection(n=40, *, rows=10, u0=1.0, rho0=1.0, P0=3.0, gamma=1.4, preci
                      meta={"gamma": gamma, "u0": u0, "rho0": rho0, "P0": P0})
 
 
+def stream_collision(n=40, *, rows=10, u0=1.0, rho0=1.0, P0=3.0, gamma=1.4, precision="float64"):
+    """Two streams at +-u0 meeting in the periodic strip [0, 2) x [0, rows / n]: gas on
+    x < 1 moves right, on x > 1 left, so two planar shocks leave x = 1 (and x = 0). Each
+    is the reflection of wall_reflection: star state of the exact Riemann problem, rho*
+    1.576 and P* 5.73 for the defaults (docs/verification.md, "2D shocks: the volume
+    equation"). n particles per unit length."""
+    n = _n(n)
+    Ly = rows / n
+    x, h = lattice((2 * n, rows), (0.0, 0.0), (2.0, Ly))
+    eos = PolytropicGas(gamma)
+    u = np.zeros_like(x)
+    u[:, 0] = np.where(x[:, 0] < 1.0, u0, -u0)
+    st = make_state(x, np.full(len(x), rho0), u, np.full(len(x), P0), h.prod(), precision, eos)
+    return ProblemND(st, eos, (2.0, Ly), "stream-collision", surfaces=False,
+                     meta={"gamma": gamma, "u0": u0, "rho0": rho0, "P0": P0})
+
+
+TROUGH_LENGTH = 0.04  # m: the powder trough's length along the beam (the seminar's 4 cm)
+
+
 def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_pulse=3e11,
                   energy_per_proton=1e-12, gruneisen=1.7, g=9.81, amplitude=0.0, wavelength=None,
-                  seed=None, eos=None, precision="float64"):
+                  seed=None, eos=None, transverse=None, precision="float64"):
     """Tungsten powder in a trough hit by a proton pulse: the 2D cross-section (SI units).
 
     The trough is ``width`` wide (walls at x = +-width/2 and a floor at y = 0, open top);
@@ -206,11 +226,17 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     deposited energy density. ``amplitude`` > 0 perturbs the initial surface: a cosine of
     ``wavelength`` or, with ``seed``, random heights. n particles across the depth.
 
+    ``transverse`` replaces the Gaussian: a profile in the scene's coordinates (x from the
+    trough's middle, y from its floor, m), such as a FLUKA table
+    (lpjax.beam.TableProfile.from_csv). With ``energy_per_proton=None`` the energy comes
+    from the table's absolute values (lpjax.beam.BeamDeposition.from_table); a number
+    makes the table a shape only.
+
     The trough size, sigma, intensity and energy per proton are assumptions (the
     seminar gives no cross-section; docs/method_nd.md), the defaults chosen to give splash
     velocities of the experiment's order (0.1 to 0.5 m/s).
     """
-    from .beam import BeamDeposition, GaussianProfile, PressureSource, UniformLongitudinal
+    from .beam import BeamDeposition, GaussianProfile, PressureSource, TableProfile, UniformLongitudinal
     from .materials import TungstenPowder
 
     n = _n(n)
@@ -237,14 +263,27 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
         top = np.full(len(x), depth)
     rho0 = float(eos.rho0)
     P = rho0 * g * (top - x[:, 1])
-    beam = PressureSource(BeamDeposition(GaussianProfile(sigma, sigma, 0.0, 0.5 * depth),
-                                         UniformLongitudinal(0.04), protons_per_pulse, energy_per_proton),
-                          gruneisen)
+    profile = GaussianProfile(sigma, sigma, 0.0, 0.5 * depth) if transverse is None else transverse
+    along = UniformLongitudinal(TROUGH_LENGTH)
+    if energy_per_proton is None:
+        if not isinstance(profile, TableProfile):
+            raise ValueError("energy_per_proton is needed unless a TableProfile in absolute units "
+                             "(J/m^3 per proton) gives it")
+        deposition = BeamDeposition.from_table(profile, along, protons_per_pulse)
+    else:
+        deposition = BeamDeposition(profile, along, protons_per_pulse, energy_per_proton)
+    beam = PressureSource(deposition, gruneisen)
     dP = np.asarray(beam.pressure_rise(x[:, 0], x[:, 1], 0.0))
+    if float(deposition.total_energy) > 0 and not np.any(dP > 0):
+        lo = np.round(x.min(0), 6).tolist()
+        hi = np.round(x.max(0), 6).tolist()
+        raise ValueError(f"beam: the transverse profile deposits nothing in the bed (particles span x, y "
+                         f"from {lo} to {hi} m); a table's x, y are the scene's coordinates in its length unit")
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), P + dP, h * h, precision, eos)
     walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, depth), sides=["x-", "x+", "y-"])
     return ProblemND(st, eos, None, "powder-trough", surfaces=True, walls=walls, gravity=(0.0, -g),
                      meta={"depth": depth, "width": width, "peak_dP": float(dP.max()), "g": g,
+                           "energy_per_proton": float(deposition.energy_per_proton),
                            "surface_height": top})
 
 

@@ -10,8 +10,11 @@ scene declares::
     material:   the powder EOS coefficients (lpjax.materials.TungstenPowder), or for the
                 thimble mercury's (lpjax.materials.Mercury: gamma, rho0, c0,
                 p_cavitation, p_vapour; its step has the cavitation model)
-    beam:       the pulse (lpjax.beam): sigma, protons_per_pulse, energy_per_proton,
-                gruneisen
+    beam:       the pulse (lpjax.beam): sigma (a Gaussian) or table (a CSV of x, y,
+                energy_density on a full grid, in the scene's coordinates: x from the
+                trough's middle, y from its floor; table_energy_unit, table_length_unit;
+                a relative path is taken from the working directory), protons_per_pulse,
+                energy_per_proton (null: from the table's absolute values), gruneisen
     gravity:    g (m/s^2); 0 builds a step without a gravity term
     numerics:   order, cfl, limiter, precision, chunk, closure
     output:     dir, name, snapshots, plot, progress
@@ -64,9 +67,13 @@ SCHEMA = {
         "c0": 100.0,  # sound speed at rest (m/s)
     },
     "beam": {
-        "sigma": 0.002,  # transverse Gaussian (m)
+        "sigma": 0.002,  # transverse Gaussian (m), centred in the bed
+        "table": None,  # CSV x, y, energy_density (a FLUKA export): replaces the Gaussian
+        "table_energy_unit": Choice("GeV/cm^3", "J/m^3"),
+        "table_length_unit": Choice("cm", "mm", "m"),
         "protons_per_pulse": 3e11,
-        "energy_per_proton": 1e-12,  # deposited in the bed per proton (J)
+        "energy_per_proton": None,  # J deposited in the bed per proton; default 1e-12, or with a table
+        # null (or absent): from the table's absolute values
         "gruneisen": 1.7,  # dP = Gamma_G q
     },
     "gravity": 9.81,
@@ -81,6 +88,8 @@ SCHEMA = {
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }
 
+
+DEFAULT_ENERGY_PER_PROTON = 1e-12  # J per proton in the bed, when no table gives it
 
 # The mercury thimble's material section (lpjax.materials.Mercury) replaces the powder's;
 # its other sections are the trough's (the thimble's cross-section is the same container).
@@ -107,6 +116,8 @@ def resolve(cfg: Mapping) -> dict:
         from . import scene_jet
         return scene_jet.resolve(cfg)
     kind = cfg.get("scene", {}).get("kind") if isinstance(cfg.get("scene"), Mapping) else None
+    raw_beam = cfg.get("beam") if isinstance(cfg.get("beam"), Mapping) else {}
+    raw_null_energy = "energy_per_proton" in raw_beam and raw_beam["energy_per_proton"] is None
     out = validate(cfg, _schema(kind))
     s = out["scene"]
     s["name"] = s["name"] or s["kind"]
@@ -139,9 +150,18 @@ def resolve(cfg: Mapping) -> dict:
     for key, lo in (("sigma", 0), ("gruneisen", 0)):
         if not _number(f"beam.{key}", b[key]) > lo:
             raise ConfigError(f"beam.{key} must be > 0; got {b[key]!r}")
-    for key in ("protons_per_pulse", "energy_per_proton"):
-        if not _number(f"beam.{key}", b[key]) >= 0:
-            raise ConfigError(f"beam.{key} must be >= 0; got {b[key]!r}")
+    if not _number("beam.protons_per_pulse", b["protons_per_pulse"]) >= 0:
+        raise ConfigError(f"beam.protons_per_pulse must be >= 0; got {b['protons_per_pulse']!r}")
+    if b["table"] is not None and not isinstance(b["table"], str):
+        raise ConfigError(f"beam.table must be the path of a CSV file; got {b['table']!r}")
+    if b["energy_per_proton"] is None:
+        if b["table"] is None:
+            if raw_null_energy:
+                raise ConfigError("beam.energy_per_proton is null, which takes the energy from a table's "
+                                  "absolute values, but no beam.table is given")
+            b["energy_per_proton"] = DEFAULT_ENERGY_PER_PROTON
+    elif not _number("beam.energy_per_proton", b["energy_per_proton"]) >= 0:
+        raise ConfigError(f"beam.energy_per_proton must be >= 0; got {b['energy_per_proton']!r}")
     if not _number("gravity", out["gravity"]) >= 0:
         raise ConfigError(f"gravity (g, m/s^2, pointing down) must be >= 0; got {out['gravity']!r}")
     check_numerics_and_output(out)
@@ -192,11 +212,19 @@ def build_problem(cfg: Mapping):
     else:
         eos = TungstenPowder(gamma=m["gamma"], rho0=m["rho0"], n=m["n"], c0=m["c0"])
     g = float(cfg["gravity"])
+    table = None
+    if b["table"] is not None:
+        from .beam import TableProfile
+        try:
+            table = TableProfile.from_csv(b["table"], energy_unit=b["table_energy_unit"],
+                                          length_unit=b["table_length_unit"])
+        except ValueError as exc:
+            raise ConfigError(f"beam.table: {exc}") from None
     prob = problems_nd.powder_trough(
         s["n"], width=s["width"], depth=s["depth"], sigma=b["sigma"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
         gruneisen=b["gruneisen"], g=g, amplitude=s["amplitude"], wavelength=s["wavelength"],
-        seed=s["seed"], eos=eos, precision=prec)
+        seed=s["seed"], eos=eos, transverse=table, precision=prec)
     if g == 0.0:
         prob.gravity = None  # the step is built without a gravity term
     prob.name = s["name"]

@@ -106,7 +106,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
-              gravity=None):
+              gravity=None, volume_closure=0):
     @jax.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0):
         tol = _finish_tol(t_stop, t.dtype)
@@ -120,7 +120,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, cand, cfl, box), t_stop - t), 0.0)
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
-                                       walls=walls, gravity=gravity)
+                                       walls=walls, gravity=gravity, volume_closure=volume_closure)
                 return new, info, neighbours.update(nset, new.x), dt
 
             def hold(_):  # the chunk's remaining steps after t_stop or a stop cost nothing
@@ -172,16 +172,23 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 
 def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
-        progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS) -> ResultND:
+        progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
+        volume_closure: int = 0) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
     central GFD scheme without upwinding; it is unstable and exists to show it).
     ``closure``: Jacobi sweeps that close the pair areas each sweep
     (:func:`lpjax.geometry.close`); 0 leaves them as the least-squares fit gives them.
+    ``volume_closure``: conjugate-gradient iterations that close the areas of the volume
+    equation exactly (:func:`lpjax.geometry.close_exact`), so that the total volume of a
+    periodic box is conserved; 0 (the default) uses the flux areas. An option under
+    study: it raises Noh's post-shock density from 6.2 to 9.1 and stops the quick Sedov
+    run (docs/verification.md, "2D shocks: the volume equation").
     """
-    if not (isinstance(closure, int) and closure >= 0):
-        raise ValueError(f"closure must be a non-negative number of iterations; got {closure!r}")
+    for name, v in (("closure", closure), ("volume_closure", volume_closure)):
+        if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
+            raise ValueError(f"{name} must be a non-negative number of iterations; got {v!r}")
     check_numerics(t_end, order, None, cfl)
     state, eos = problem.state, problem.eos
     box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (state.dim,)))
@@ -204,7 +211,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
-                               gravity)
+                               gravity, int(volume_closure))
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity) = out
                 status = int(status)

@@ -29,6 +29,12 @@ pairs of a particle left non-physical at first order and then at order 0.
 Geometry (pairs, fits, areas) is evaluated at the mid-sweep positions x + dt/2 u_a, so
 the area in the fluxes is centred in time, and the areas are closed (sum_j A_ij = 0) by an
 antisymmetric correction (:func:`lpjax.geometry.close`; ``closure`` Jacobi sweeps, 0: off).
+With ``volume_closure`` > 0 the volume equation takes its own areas, closed exactly by
+that many conjugate-gradient iterations at every particle but the free-surface ones
+(:func:`lpjax.geometry.close_exact`, jumps included). Its u*_ij - u_i,a form then
+telescopes, so the total volume of a periodic box is conserved to round-off, while the
+fluxes of u_a and E keep the areas of ``closure`` (the residual that orders particles
+behind a shock). 0, the default, uses the flux areas in the volume equation too.
 
 Only what the problem declares is compiled in: solid walls (:mod:`lpjax.walls`: mirror
 ghosts and one closing wall face per particle), gravity (half kicks around the sweeps),
@@ -43,7 +49,7 @@ import jax
 import jax.numpy as jnp
 
 from . import acoustic
-from .geometry import CLOSURE_ITERS, Geometry, build, close, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
+from .geometry import CLOSURE_ITERS, Geometry, build, close, close_exact, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
 from .eos import safe_sqrt
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .neighbours import Candidates
@@ -154,7 +160,7 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis: int):
 
 def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
-          step_pairs: Pairs | None = None, walls=None):
+          step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0):
     """One sweep of length dt along ``axis``; returns the new state and a SweepInfo.
     ``step_pairs``: the step's pair set (:func:`lpjax.pairs.refresh`); else found here.
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images."""
@@ -169,9 +175,9 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     # (sum_j A_ij = 0) to second order only when Vol matches the particle configuration.
     div = gradient(pairs, geo, ua)[:, axis]
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
-    A = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
-    if closure:
-        A = close(pairs, A, geo.surface | jump(pairs, state.P), closure)
+    A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
+    A = close(pairs, A0, geo.surface | jump(pairs, state.P), closure) if closure else A0
+    Av = close_exact(pairs, A0, geo.surface, volume_closure) if volume_closure else A
     Ag = ghost_area(geo, axis)
     V, P = state.V, state.P
     rho = 1.0 / V
@@ -179,6 +185,7 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     Z = rho * c
     if walls is not None:  # one closing wall face per particle; the other ghosts are vacuum
         Aw, Pw, uw, Ag = _wall_face(geo, A, Ag, ua, P, rho, c, eos, axis)
+        Awv = jnp.where(jnp.any(geo.wall, axis=1), -(jnp.sum(Av, axis=1) + jnp.sum(Ag, axis=1)), 0.0)
     F = jnp.stack([ua, P], axis=-1)
     F1_i = jnp.broadcast_to(F[:, None, :], pairs.d.shape[:2] + (2,))
     F1_j = F[pairs.j]
@@ -195,11 +202,11 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     e = eos.internal_energy(P, V)
 
     def update(Ps, us):
-        dvol = jnp.sum(A * (us - ua[:, None]), axis=1)
+        dvol = jnp.sum(Av * (us - ua[:, None]), axis=1)
         dvol = dvol + jnp.sum(jnp.abs(Ag), axis=1) * jnp.where(Z > 0, P / jnp.where(Z > 0, Z, 1.0), 0.0)
         force, work = jnp.sum(A * Ps, axis=1), jnp.sum(A * Ps * us, axis=1)
         if walls is not None:
-            dvol = dvol + Aw * (uw - ua)
+            dvol = dvol + Awv * (uw - ua)
             force, work = force + Aw * Pw, work + Aw * Pw * uw
         V1 = V + dt * dvol / m
         u1 = ua - dt * force / m
@@ -249,7 +256,7 @@ def kick(state: Particles, gravity, dt):
 
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
-         walls=None, gravity=None):
+         walls=None, gravity=None, volume_closure: int = 0):
     """One Strang-split LP step; ``parity`` (traced 0/1) picks the sweep order.
 
     ``gravity`` (a static vector, or None: no gravity term in the step) enters as half
@@ -270,7 +277,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
             for axis, frac in seq:
                 s_, info = sweep(s_, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                                  K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
-                                 step_pairs=base, walls=walls)
+                                 step_pairs=base, walls=walls, volume_closure=volume_closure)
                 lvl = jnp.minimum(lvl, info.level)
                 ill, surf = ill | info.ill, surf | info.surface
                 cnt = jnp.maximum(cnt, info.pair_count.astype(jnp.int32))

@@ -83,3 +83,54 @@ def test_lpjax_run_writes_snapshots_frames_and_the_headline(tmp_path, capsys):
     # the headline is the diagnostic of the last snapshot
     assert h["splash_velocity"] == pytest.approx(float(last.fields["u"][:, 1].max()))
     assert h["splash_velocity"] > 0.05 and h["mass_rel_change"] == 0.0
+
+
+def _gaussian_table(path, sigma=0.002, centre_y=0.005, E_p=1e-12, length=0.04, step=0.04, shift=0.0):
+    """The default Gaussian beam as a FLUKA-like CSV (cm, GeV/cm^3 per proton), absolute:
+    energy per length E_p / length times the normalised profile; spacing ``step`` cm."""
+    xs = np.arange(-1.2, 1.2 + 1e-9, step) + shift
+    ys = np.arange(-0.2, 1.2 + 1e-9, step)
+    X, Y = np.meshgrid(xs * 1e-2, ys * 1e-2, indexing="ij")
+    T = np.exp(-0.5 * ((X - shift * 1e-2) ** 2 + (Y - centre_y) ** 2) / sigma ** 2) / (2 * np.pi * sigma ** 2)
+    q = E_p / length * T / 1.602176634e-4  # J/m^3 per proton -> GeV/cm^3
+    rows = "\n".join(f"{x:.6f},{y:.6f},{v:.10e}" for x, y, v in zip(np.repeat(xs, ys.size),
+                                                                   np.tile(ys, xs.size), q.ravel()))
+    path.write_text("# the default beam, tabulated\nx,y,energy_density\n" + rows + "\n")
+    return path
+
+
+def test_beam_table_reproduces_the_gaussian_it_tabulates(tmp_path):
+    """beam.table: a CSV of the default Gaussian (0.4 mm spacing, sigma 2 mm) gives the
+    Gaussian scene's pressure rise to the bilinear interpolation error, (h_x^2 |T_xx| +
+    h_y^2 |T_yy|) / 8 = 2 (0.4 / 2)^2 / 8 = 1% of the peak (0.8% measured); null energy_per_proton takes the energy from the
+    table's absolute values (E_p within the trapezoidal rule's error of 1e-12 J), a number
+    makes it a shape."""
+    csv = _gaussian_table(tmp_path / "fluka.csv")
+    base = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml"))
+    cfg = scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}", "beam.energy_per_proton=null"])
+    tab = scene_nd.build_problem(cfg)
+    assert abs(tab.meta["energy_per_proton"] / 1e-12 - 1) < 1e-3
+    P0, P1 = np.asarray(base.state.P), np.asarray(tab.state.P)
+    peak = base.meta["peak_dP"]
+    assert peak > 0 and np.max(np.abs(P1 - P0)) < 0.01 * peak
+    shape = scene_nd.build_problem(scene_nd.load_case(
+        CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}", "beam.energy_per_proton=2e-12"]))
+    assert abs(shape.meta["peak_dP"] / peak / 2 - 1) < 0.01
+
+
+@pytest.mark.parametrize("override, match", [
+    ("beam.energy_per_proton=null", "no beam.table is given"),
+    ("beam.table=/nonexistent/fluka.csv", "beam.table: .*no such file"),
+    ("beam.table_energy_unit=MeV", "beam.table_energy_unit"),
+])
+def test_bad_beam_table_is_refused_naming_the_key(override, match):
+    with pytest.raises(ConfigError, match=match):
+        scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [override]))
+
+
+def test_beam_table_outside_the_bed_is_refused(tmp_path):
+    """A table that misses the bed (here centred 9 cm off it, as a table in other
+    coordinates would be) is refused rather than run as an unheated bed."""
+    csv = _gaussian_table(tmp_path / "far.csv", shift=9.0)  # centred 9 cm off the trough
+    with pytest.raises(ValueError, match="deposits nothing in the bed"):
+        scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}"]))

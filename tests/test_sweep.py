@@ -7,7 +7,7 @@ import pytest
 
 from lpjax import neighbours, problems_nd, solver_nd, sweep
 from lpjax.errors import NonFiniteStateError, NonPhysicalStateError
-from lpjax.geometry import build, close, ghost_area, pair_area, sector_directions
+from lpjax.geometry import build, close, close_exact, ghost_area, pair_area, sector_directions
 from lpjax.pairs import all_pairs, compact, search_radius
 
 
@@ -122,6 +122,55 @@ def test_closure_correction_closes_and_stays_antisymmetric(fixed_edge):
         np.testing.assert_array_equal(np.asarray(close(p, A, jnp.ones(x.shape[0], bool), 5)), np.asarray(A))
 
 
+@pytest.mark.parametrize("fixed_edge", [False, True])
+def test_exact_closure_equals_the_dense_solve(fixed_edge):
+    """geometry.close_exact (conjugate gradients) against its slow twin, a dense
+    least-squares solve of the same graph-Laplacian problem: the corrected areas agree,
+    close to round-off on every free particle and stay exactly antisymmetric."""
+    x, vol, r, box = _lattice_pairs(n=12, jitter=0.2, seed=5)
+    p = all_pairs(x, r, box)
+    geo = build(p, vol, r, surfaces=False)
+    A = jnp.where(p.mask, pair_area(p, geo, 1), 0.0)
+    fixed = (x[:, 1] < 0.25) if fixed_edge else jnp.zeros(x.shape[0], bool)
+    free = ~np.asarray(fixed)
+    N = x.shape[0]
+    W = np.zeros((N, N))
+    j, m, w = np.asarray(p.j), np.asarray(p.mask), np.asarray(p.w)
+    for i in range(N):
+        for s in np.nonzero(m[i])[0]:
+            W[i, j[i, s]] += w[i, s]
+    L = np.diag(W.sum(1)) - W
+    b = np.asarray(jnp.sum(A, axis=1))
+    lam = np.zeros(N)
+    lam[free] = np.linalg.lstsq(L[np.ix_(free, free)], b[free], rcond=None)[0]
+    want = np.asarray(A) + np.where(m, w * (lam[j] - lam[:, None]), 0.0)
+    got = np.asarray(close_exact(p, A, fixed, 200))
+    scale = np.abs(np.asarray(A)).sum(1).mean()
+    np.testing.assert_allclose(got, want, atol=1e-11 * scale)
+    assert np.abs(got.sum(1))[free].max() < 1e-11 * scale
+    assert np.abs(b).mean() > 1e-2 * scale  # there was a residual to close
+    for i in range(0, N, 7):
+        for s in np.nonzero(m[i])[0]:
+            back = np.nonzero((j[j[i, s]] == i) & m[j[i, s]])[0]
+            assert got[j[i, s], back[0]] == -got[i, s]
+
+
+def test_volume_closure_conserves_the_box_volume():
+    """Two streams colliding in a periodic strip (problems_nd.stream_collision, 20 per
+    unit length): with the volume equation's areas closed exactly (volume_closure) its
+    u* - u_i form telescopes, so the particles' volumes keep filling the box exactly
+    (the flux areas alone leave +1.0% here), and the star density is 1.529 against the
+    exact 1.576 (1.486 without; docs/verification.md)."""
+    prob = problems_nd.stream_collision(20, rows=8)
+    res = solver_nd.run(prob, 0.15, volume_closure=50)
+    vol = float(jnp.sum(res.state.volume))
+    assert abs(vol / (2.0 * 8 / 20) - 1) < 1e-12
+    x = np.asarray(res.state.x[:, 0])
+    star = np.median(np.asarray(res.state.rho)[np.abs(x - 1.0) < 0.15])
+    assert abs(star / 1.5759 - 1) < 0.035
+    assert abs(res.conservation["energy_rel_drift"]) < 1e-13
+
+
 def test_ghosts_flat_surface_isolated_and_collinear():
     # a block of lattice: the particles of its right face get ghosts in the 3 outward sectors
     x, h = problems_nd.lattice((10, 10), (0, 0), (1, 1))
@@ -222,6 +271,8 @@ def test_bad_input_is_refused():
         sector_directions(4)
     with pytest.raises(ValueError, match="limiter"):
         solver_nd.run(prob, 0.1, limiter="superbee")
+    with pytest.raises(ValueError, match="volume_closure"):
+        solver_nd.run(prob, 0.1, volume_closure=-1)
 
 
 def test_strang_sequence():
