@@ -22,7 +22,6 @@ Boundaries:
 """
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from jax import lax
 
