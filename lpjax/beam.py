@@ -342,6 +342,27 @@ class BeamDeposition(eqx.Module):
         return self.total_energy * self.transverse(x, y) * self.longitudinal(z)
 
 
+def deposition_of(transverse, longitudinal, protons_per_pulse, energy_per_proton=None) -> BeamDeposition:
+    """The BeamDeposition of a scene's beam: ``energy_per_proton`` None takes E_p from the
+    absolute values of a :class:`TableProfile` (:meth:`BeamDeposition.from_table`); a number
+    makes any profile a shape."""
+    if energy_per_proton is None:
+        if not isinstance(transverse, TableProfile):
+            raise ValueError("energy_per_proton is needed unless a TableProfile in absolute units "
+                             "(J/m^3 per proton) gives it")
+        return BeamDeposition.from_table(transverse, longitudinal, protons_per_pulse)
+    return BeamDeposition(transverse, longitudinal, protons_per_pulse, energy_per_proton)
+
+
+def check_deposits(deposition: BeamDeposition, dP, x, target: str) -> None:
+    """Refuse a pulse that carries energy but deposits none at the particles ``x``, as a
+    table in other coordinates or units than the scene's would."""
+    if float(deposition.total_energy) > 0 and not np.any(np.asarray(dP) > 0):
+        lo, hi = np.round(np.min(x, 0), 6).tolist(), np.round(np.max(x, 0), 6).tolist()
+        raise ValueError(f"beam: the transverse profile deposits nothing in {target} (particles span x, y "
+                         f"from {lo} to {hi} m); a table's x, y are the scene's coordinates in its length unit")
+
+
 class PressureSource(eqx.Module):
     """Pressure rise dP = Gamma_G q of a pulse, instantaneous or spread over tau.
 

@@ -236,7 +236,7 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     seminar gives no cross-section; docs/method_nd.md), the defaults chosen to give splash
     velocities of the experiment's order (0.1 to 0.5 m/s).
     """
-    from .beam import BeamDeposition, GaussianProfile, PressureSource, TableProfile, UniformLongitudinal
+    from .beam import GaussianProfile, PressureSource, UniformLongitudinal, check_deposits, deposition_of
     from .materials import TungstenPowder
 
     n = _n(n)
@@ -264,21 +264,9 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     rho0 = float(eos.rho0)
     P = rho0 * g * (top - x[:, 1])
     profile = GaussianProfile(sigma, sigma, 0.0, 0.5 * depth) if transverse is None else transverse
-    along = UniformLongitudinal(TROUGH_LENGTH)
-    if energy_per_proton is None:
-        if not isinstance(profile, TableProfile):
-            raise ValueError("energy_per_proton is needed unless a TableProfile in absolute units "
-                             "(J/m^3 per proton) gives it")
-        deposition = BeamDeposition.from_table(profile, along, protons_per_pulse)
-    else:
-        deposition = BeamDeposition(profile, along, protons_per_pulse, energy_per_proton)
-    beam = PressureSource(deposition, gruneisen)
-    dP = np.asarray(beam.pressure_rise(x[:, 0], x[:, 1], 0.0))
-    if float(deposition.total_energy) > 0 and not np.any(dP > 0):
-        lo = np.round(x.min(0), 6).tolist()
-        hi = np.round(x.max(0), 6).tolist()
-        raise ValueError(f"beam: the transverse profile deposits nothing in the bed (particles span x, y "
-                         f"from {lo} to {hi} m); a table's x, y are the scene's coordinates in its length unit")
+    deposition = deposition_of(profile, UniformLongitudinal(TROUGH_LENGTH), protons_per_pulse, energy_per_proton)
+    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], 0.0))
+    check_deposits(deposition, dP, x, "the bed")
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), P + dP, h * h, precision, eos)
     walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, depth), sides=["x-", "x+", "y-"])
     return ProblemND(st, eos, None, "powder-trough", surfaces=True, walls=walls, gravity=(0.0, -g),
@@ -310,7 +298,7 @@ def two_material_strip(n=50, *, rows=6, left=(1000.0, 0.0, 1e9), right=(50.0, 0.
 
 def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y0=0.0,
                 protons_per_pulse=1e13, energy_per_proton=1e-10, length=0.3, gruneisen=2.7,
-                eos=None, precision="float64"):
+                eos=None, transverse=None, precision="float64"):
     """A mercury jet hit by a proton pulse: its 2D cross-section (SI units).
 
     The jet (diameter 2 ``radius``, 1 cm as MERIT's) is a disk of mercury
@@ -324,12 +312,15 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
     Unequal sigmas make the disruption velocities along the two axes differ (the
     seminar's ~110 and ~40 m/s for the muon collider's elliptical beam).
 
+    ``transverse`` replaces the Gaussian (a table in the section's coordinates, m; see
+    :func:`powder_trough` for ``energy_per_proton=None``).
+
     ``n`` particles across the diameter. Defaults: assumptions, docs/applications.md
     (Gamma_G = beta c^2 / c_p = 1.81e-4 * 1450^2 / 139.5 = 2.7 from mercury's
     thermodynamic data; the energy per proton chosen to give peak depositions of tens of
     J/g at 1e13 protons, MERIT's order).
     """
-    from .beam import BeamDeposition, GaussianProfile, PressureSource, UniformLongitudinal
+    from .beam import GaussianProfile, PressureSource, UniformLongitudinal, check_deposits, deposition_of
     from .materials import Mercury
 
     n = _n(n)
@@ -338,12 +329,13 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
     eos = Mercury() if eos is None else eos
     x, h = lattice((n, n), (-radius, -radius), (radius, radius))
     x = x[np.linalg.norm(x, axis=1) <= radius]
-    beam = PressureSource(BeamDeposition(GaussianProfile(sigma_x, sigma_y, x0, y0),
-                                         UniformLongitudinal(length), protons_per_pulse,
-                                         energy_per_proton), gruneisen)
-    dP = np.asarray(beam.pressure_rise(x[:, 0], x[:, 1], 0.0))
+    profile = GaussianProfile(sigma_x, sigma_y, x0, y0) if transverse is None else transverse
+    deposition = deposition_of(profile, UniformLongitudinal(length), protons_per_pulse, energy_per_proton)
+    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], 0.0))
+    check_deposits(deposition, dP, x, "the jet")
     rho0 = float(eos.rho0)
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), dP, h.prod(), precision, eos)
     return ProblemND(st, eos, None, "mercury-jet", surfaces=True,
                      meta={"radius": radius, "peak_dP": float(dP.max()),
+                           "energy_per_proton": float(deposition.energy_per_proton),
                            "peak_deposition_J_per_g": float(dP.max() / gruneisen / rho0 / 1e3)})

@@ -4,8 +4,9 @@ A scene file (``scene.kind: mercury-jet``, configs/mercury-jet.yaml)::
 
     scene:      kind, name, n (particles across the diameter), radius, t_end
     material:   lpjax.materials.Mercury: gamma, rho0, c0, p_cavitation, p_vapour
-    beam:       sigma_x, sigma_y, x0, y0, protons_per_pulse, energy_per_proton, length,
-                gruneisen
+    beam:       sigma_x, sigma_y, x0, y0 (a Gaussian) or table (a CSV deposition in the
+                section's coordinates, as lpjax.scene_nd's), protons_per_pulse,
+                energy_per_proton (null: from the table), length, gruneisen
     numerics:   order, cfl, limiter, precision, chunk, closure
     output:     dir, name, snapshots, plot, progress
 
@@ -32,7 +33,9 @@ import numpy as np
 from .config import Choice, ConfigError, Required, validate
 from .scene1d import _count, _number
 from .scene_nd import SCHEMA as SCHEMA_ND
-from .scene_nd import check_numerics_and_output
+from .scene_nd import TABLE_KEYS, beam_table, check_beam_energy, check_numerics_and_output
+
+DEFAULT_ENERGY_PER_PROTON = 1.0e-10  # J in the jet per proton over the beam length, when no table gives it
 
 KIND = "mercury-jet"
 
@@ -56,8 +59,9 @@ SCHEMA = {
         "sigma_y": 0.0008,
         "x0": 0.0,
         "y0": 0.0,
+        **TABLE_KEYS,
         "protons_per_pulse": 1.0e13,
-        "energy_per_proton": 1.0e-10,  # J deposited in the jet per proton over `length`
+        "energy_per_proton": None,  # J in the jet per proton over `length`; default 1e-10, or from a table
         "length": 0.3,  # m of jet the beam deposits along (uniform)
         "gruneisen": 2.7,
     },
@@ -91,9 +95,9 @@ def resolve(cfg: Mapping) -> dict:
     for key in ("sigma_x", "sigma_y", "length", "gruneisen"):
         if not _number(f"beam.{key}", b[key]) > 0:
             raise ConfigError(f"beam.{key} must be > 0; got {b[key]!r}")
-    for key in ("protons_per_pulse", "energy_per_proton"):
-        if not _number(f"beam.{key}", b[key]) >= 0:
-            raise ConfigError(f"beam.{key} must be >= 0; got {b[key]!r}")
+    if not _number("beam.protons_per_pulse", b["protons_per_pulse"]) >= 0:
+        raise ConfigError(f"beam.protons_per_pulse must be >= 0; got {b['protons_per_pulse']!r}")
+    check_beam_energy(cfg, b, DEFAULT_ENERGY_PER_PROTON)
     for key in ("x0", "y0"):
         _number(f"beam.{key}", b[key])
     check_numerics_and_output(out)
@@ -117,7 +121,7 @@ def build_problem(cfg: Mapping):
     prob = problems_nd.mercury_jet(
         s["n"], radius=s["radius"], sigma_x=b["sigma_x"], sigma_y=b["sigma_y"], x0=b["x0"], y0=b["y0"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
-        length=b["length"], gruneisen=b["gruneisen"], eos=eos, precision=prec)
+        length=b["length"], gruneisen=b["gruneisen"], eos=eos, transverse=beam_table(b), precision=prec)
     prob.name = s["name"]
     return prob
 

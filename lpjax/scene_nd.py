@@ -48,6 +48,12 @@ __all__ = ["KINDS", "SCHEMA", "resolve", "load_case", "build_problem", "run_case
 KINDS = ("powder-trough", "mercury-thimble", "mercury-jet")  # the jet's: lpjax.scene_jet
 CONTAINED = ("powder-trough", "mercury-thimble")  # a bed or pool in a container: this module
 
+TABLE_KEYS = {  # a deposition table instead of the Gaussian (every 2D scene's beam)
+    "table": None,  # CSV x, y, energy_density (a FLUKA export), in the scene's coordinates
+    "table_energy_unit": Choice("GeV/cm^3", "J/m^3"),
+    "table_length_unit": Choice("cm", "mm", "m"),
+}
+
 SCHEMA = {
     "scene": {
         "kind": Choice(*CONTAINED, doc="what is simulated"),
@@ -68,9 +74,7 @@ SCHEMA = {
     },
     "beam": {
         "sigma": 0.002,  # transverse Gaussian (m), centred in the bed
-        "table": None,  # CSV x, y, energy_density (a FLUKA export): replaces the Gaussian
-        "table_energy_unit": Choice("GeV/cm^3", "J/m^3"),
-        "table_length_unit": Choice("cm", "mm", "m"),
+        **TABLE_KEYS,
         "protons_per_pulse": 3e11,
         "energy_per_proton": None,  # J deposited in the bed per proton; default 1e-12, or with a table
         # null (or absent): from the table's absolute values
@@ -116,8 +120,6 @@ def resolve(cfg: Mapping) -> dict:
         from . import scene_jet
         return scene_jet.resolve(cfg)
     kind = cfg.get("scene", {}).get("kind") if isinstance(cfg.get("scene"), Mapping) else None
-    raw_beam = cfg.get("beam") if isinstance(cfg.get("beam"), Mapping) else {}
-    raw_null_energy = "energy_per_proton" in raw_beam and raw_beam["energy_per_proton"] is None
     out = validate(cfg, _schema(kind))
     s = out["scene"]
     s["name"] = s["name"] or s["kind"]
@@ -152,20 +154,40 @@ def resolve(cfg: Mapping) -> dict:
             raise ConfigError(f"beam.{key} must be > 0; got {b[key]!r}")
     if not _number("beam.protons_per_pulse", b["protons_per_pulse"]) >= 0:
         raise ConfigError(f"beam.protons_per_pulse must be >= 0; got {b['protons_per_pulse']!r}")
-    if b["table"] is not None and not isinstance(b["table"], str):
-        raise ConfigError(f"beam.table must be the path of a CSV file; got {b['table']!r}")
-    if b["energy_per_proton"] is None:
-        if b["table"] is None:
-            if raw_null_energy:
-                raise ConfigError("beam.energy_per_proton is null, which takes the energy from a table's "
-                                  "absolute values, but no beam.table is given")
-            b["energy_per_proton"] = DEFAULT_ENERGY_PER_PROTON
-    elif not _number("beam.energy_per_proton", b["energy_per_proton"]) >= 0:
-        raise ConfigError(f"beam.energy_per_proton must be >= 0; got {b['energy_per_proton']!r}")
+    check_beam_energy(cfg, b, DEFAULT_ENERGY_PER_PROTON)
     if not _number("gravity", out["gravity"]) >= 0:
         raise ConfigError(f"gravity (g, m/s^2, pointing down) must be >= 0; got {out['gravity']!r}")
     check_numerics_and_output(out)
     return out
+
+
+def check_beam_energy(raw: Mapping, b: dict, default: float) -> None:
+    """beam.table and beam.energy_per_proton of a resolved beam section ``b``: left out
+    (None) the energy comes from the table's absolute values, or is ``default`` without a
+    table; written null without a table it is refused. Idempotent."""
+    if b["table"] is not None and not isinstance(b["table"], str):
+        raise ConfigError(f"beam.table must be the path of a CSV file; got {b['table']!r}")
+    if b["energy_per_proton"] is None:
+        if b["table"] is None:
+            raw_beam = raw.get("beam") if isinstance(raw.get("beam"), Mapping) else {}
+            if "energy_per_proton" in raw_beam:
+                raise ConfigError("beam.energy_per_proton is null, which takes the energy from a table's "
+                                  "absolute values, but no beam.table is given")
+            b["energy_per_proton"] = default
+    elif not _number("beam.energy_per_proton", b["energy_per_proton"]) >= 0:
+        raise ConfigError(f"beam.energy_per_proton must be >= 0; got {b['energy_per_proton']!r}")
+
+
+def beam_table(b: Mapping):
+    """The :class:`~lpjax.beam.TableProfile` of a resolved beam section, or None."""
+    if b["table"] is None:
+        return None
+    from .beam import TableProfile
+    try:
+        return TableProfile.from_csv(b["table"], energy_unit=b["table_energy_unit"],
+                                     length_unit=b["table_length_unit"])
+    except ValueError as exc:
+        raise ConfigError(f"beam.table: {exc}") from None
 
 
 def check_numerics_and_output(out: Mapping) -> None:
@@ -212,14 +234,7 @@ def build_problem(cfg: Mapping):
     else:
         eos = TungstenPowder(gamma=m["gamma"], rho0=m["rho0"], n=m["n"], c0=m["c0"])
     g = float(cfg["gravity"])
-    table = None
-    if b["table"] is not None:
-        from .beam import TableProfile
-        try:
-            table = TableProfile.from_csv(b["table"], energy_unit=b["table_energy_unit"],
-                                          length_unit=b["table_length_unit"])
-        except ValueError as exc:
-            raise ConfigError(f"beam.table: {exc}") from None
+    table = beam_table(b)
     prob = problems_nd.powder_trough(
         s["n"], width=s["width"], depth=s["depth"], sigma=b["sigma"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],

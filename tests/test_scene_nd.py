@@ -85,37 +85,48 @@ def test_lpjax_run_writes_snapshots_frames_and_the_headline(tmp_path, capsys):
     assert h["splash_velocity"] > 0.05 and h["mass_rel_change"] == 0.0
 
 
-def _gaussian_table(path, sigma=0.002, centre_y=0.005, E_p=1e-12, length=0.04, step=0.04, shift=0.0):
-    """The default Gaussian beam as a FLUKA-like CSV (cm, GeV/cm^3 per proton), absolute:
-    energy per length E_p / length times the normalised profile; spacing ``step`` cm."""
-    xs = np.arange(-1.2, 1.2 + 1e-9, step) + shift
-    ys = np.arange(-0.2, 1.2 + 1e-9, step)
+def _gaussian_table(path, sx, sy, cx, cy, E_p, length, step, x_range, y_range):
+    """A Gaussian beam as a FLUKA-like CSV (cm, GeV/cm^3 per proton), absolute: energy per
+    length E_p / length times the normalised profile, on a grid of ``step`` cm."""
+    xs = np.arange(x_range[0], x_range[1] + 1e-9, step)
+    ys = np.arange(y_range[0], y_range[1] + 1e-9, step)
     X, Y = np.meshgrid(xs * 1e-2, ys * 1e-2, indexing="ij")
-    T = np.exp(-0.5 * ((X - shift * 1e-2) ** 2 + (Y - centre_y) ** 2) / sigma ** 2) / (2 * np.pi * sigma ** 2)
+    T = np.exp(-0.5 * (((X - cx) / sx) ** 2 + ((Y - cy) / sy) ** 2)) / (2 * np.pi * sx * sy)
     q = E_p / length * T / 1.602176634e-4  # J/m^3 per proton -> GeV/cm^3
     rows = "\n".join(f"{x:.6f},{y:.6f},{v:.10e}" for x, y, v in zip(np.repeat(xs, ys.size),
                                                                    np.tile(ys, xs.size), q.ravel()))
-    path.write_text("# the default beam, tabulated\nx,y,energy_density\n" + rows + "\n")
+    path.write_text("# a Gaussian beam, tabulated\nx,y,energy_density\n" + rows + "\n")
     return path
 
 
-def test_beam_table_reproduces_the_gaussian_it_tabulates(tmp_path):
-    """beam.table: a CSV of the default Gaussian (0.4 mm spacing, sigma 2 mm) gives the
-    Gaussian scene's pressure rise to the bilinear interpolation error, (h_x^2 |T_xx| +
-    h_y^2 |T_yy|) / 8 = 2 (0.4 / 2)^2 / 8 = 1% of the peak (0.8% measured); null energy_per_proton takes the energy from the
-    table's absolute values (E_p within the trapezoidal rule's error of 1e-12 J), a number
-    makes it a shape."""
-    csv = _gaussian_table(tmp_path / "fluka.csv")
-    base = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml"))
-    cfg = scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}", "beam.energy_per_proton=null"])
-    tab = scene_nd.build_problem(cfg)
-    assert abs(tab.meta["energy_per_proton"] / 1e-12 - 1) < 1e-3
+# (scene, its default Gaussian: sigma_x, sigma_y, centre (m), E_p (J), length (m); table step, x, y range (cm))
+TABULATED = {
+    "powder-trough.yaml": ((0.002, 0.002, 0.0, 0.005, 1e-12, 0.04), 0.04, (-1.2, 1.2), (-0.2, 1.2)),
+    "mercury-jet.yaml": ((0.0015, 0.0008, 0.0, 0.0, 1e-10, 0.3), 0.016, (-0.6, 0.6), (-0.6, 0.6)),
+}
+
+
+@pytest.mark.parametrize("name", list(TABULATED))
+def test_beam_table_reproduces_the_gaussian_it_tabulates(tmp_path, name):
+    """beam.table: a CSV of the scene's own Gaussian gives the Gaussian scene's pressure
+    rise to the bilinear interpolation error, at most (h^2 / sigma_x^2 + h^2 / sigma_y^2) / 8
+    of the peak (1% for the trough's 0.4 mm table, 0.6% for the jet's 0.16 mm one); the
+    energy left out takes E_p from the table's absolute values (to the trapezoidal rule's
+    error), and a number makes the table a shape."""
+    (sx, sy, cx, cy, E_p, length), step, xr, yr = TABULATED[name]
+    csv = _gaussian_table(tmp_path / "fluka.csv", sx, sy, cx, cy, E_p, length, step, xr, yr)
+    base = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / name))
+    tab = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / name, [f"beam.table={csv}",
+                                                                       "beam.energy_per_proton=null"]))
+    assert abs(tab.meta["energy_per_proton"] / E_p - 1) < 1e-3
     P0, P1 = np.asarray(base.state.P), np.asarray(tab.state.P)
     peak = base.meta["peak_dP"]
-    assert peak > 0 and np.max(np.abs(P1 - P0)) < 0.01 * peak
+    h = step * 1e-2
+    bound = (h ** 2 / sx ** 2 + h ** 2 / sy ** 2) / 8
+    assert peak > 0 and np.max(np.abs(P1 - P0)) < bound * peak
     shape = scene_nd.build_problem(scene_nd.load_case(
-        CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}", "beam.energy_per_proton=2e-12"]))
-    assert abs(shape.meta["peak_dP"] / peak / 2 - 1) < 0.01
+        CONFIG_DIR / name, [f"beam.table={csv}", f"beam.energy_per_proton={2 * E_p}"]))
+    assert abs(shape.meta["peak_dP"] / peak / 2 - 1) < bound
 
 
 @pytest.mark.parametrize("override, match", [
@@ -131,6 +142,7 @@ def test_bad_beam_table_is_refused_naming_the_key(override, match):
 def test_beam_table_outside_the_bed_is_refused(tmp_path):
     """A table that misses the bed (here centred 9 cm off it, as a table in other
     coordinates would be) is refused rather than run as an unheated bed."""
-    csv = _gaussian_table(tmp_path / "far.csv", shift=9.0)  # centred 9 cm off the trough
+    csv = _gaussian_table(tmp_path / "far.csv", 0.002, 0.002, 0.09, 0.005, 1e-12, 0.04, 0.04,
+                          (7.8, 10.2), (-0.2, 1.2))  # centred 9 cm off the trough
     with pytest.raises(ValueError, match="deposits nothing in the bed"):
         scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}"]))
