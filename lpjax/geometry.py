@@ -24,8 +24,10 @@ with no pair gets a vacuum ghost row one local spacing h_i = Vol_i^(1/d) into it
 rows complete G_i, and each ghost is a face A_ig = 2 w_ig Vol_i G_i^{-1} d_ig through which
 the particle meets vacuum (pressure 0, its own velocity: the seminar's vacuum ghost).
 An isolated particle is all ghosts; collinear particles in 2D get ghosts on both sides of
-their line, so G_i stays invertible. A G_i that is still badly conditioned is flagged
-(``ill``), counted by the solver, and its particle falls back to first order.
+their line, so G_i stays invertible. A G_i that is still badly conditioned (no ghosts: a
+periodic box or ``surfaces=False``) is flagged (``ill``), counted by the solver, and its
+particle falls back to first order with the pseudo-inverse of G_i: it fits along the
+directions its pairs span, so a line of particles is the 1D scheme.
 """
 from __future__ import annotations
 
@@ -55,7 +57,7 @@ def sector_directions(dim: int) -> np.ndarray:
 
 
 class Geometry(NamedTuple):
-    Ginv: jnp.ndarray  # (N, d, d) inverse of the fit matrix (0 where ill)
+    Ginv: jnp.ndarray  # (N, d, d) inverse of the fit matrix (where ill: its pseudo-inverse)
     E: jnp.ndarray  # (N, d, d) Vol_i G_i^{-1}
     ill: jnp.ndarray  # (N,) badly conditioned fit
     ghost: jnp.ndarray  # (N, S) empty sector that holds a vacuum ghost
@@ -93,6 +95,24 @@ def _inverse(G):
     return inv, ~ok
 
 
+PINV_TOL = 1e-3  # a direction of G weaker than this times its largest eigenvalue is dropped
+
+
+def _pseudo_inverse(G, ill):
+    """Pseudo-inverse of the fits that are badly conditioned: the eigen-directions of G_i
+    above PINV_TOL of its largest eigenvalue are inverted, the rest dropped, so a rank-
+    deficient neighbourhood (all pairs on a line) fits along the directions it spans, as
+    the 1D scheme does along a line of particles. The well-conditioned rows get a
+    stand-in with distinct eigenvalues, so the eigen-decomposition's derivative stays
+    finite there."""
+    d = G.shape[-1]
+    stand_in = jnp.diag(jnp.arange(1.0, d + 1.0, dtype=G.dtype))
+    lam, Q = jnp.linalg.eigh(jnp.where(ill[:, None, None], G, stand_in))
+    keep = lam > PINV_TOL * jnp.max(lam, axis=-1, keepdims=True)
+    inv_lam = jnp.where(keep, 1.0 / jnp.where(keep, lam, 1.0), 0.0)
+    return jnp.einsum("nab,nb,ncb->nac", Q, inv_lam, Q)
+
+
 def build(pairs: Pairs, volume, radius, surfaces: bool = True, x=None, walls=None) -> Geometry:
     """Ghosts in empty sectors (when ``surfaces``), G_i and its inverse for every particle.
 
@@ -122,6 +142,8 @@ def build(pairs: Pairs, volume, radius, surfaces: bool = True, x=None, walls=Non
         ghost_d = jnp.zeros((N, S, dim), d.dtype)
         ghost_w = jnp.zeros((N, S), d.dtype)
     Ginv, ill = _inverse(G)
+    Ginv = jax.lax.cond(jnp.any(ill), lambda: jnp.where(ill[:, None, None], _pseudo_inverse(G, ill), Ginv),
+                        lambda: Ginv)
     return Geometry(Ginv, volume[:, None, None] * Ginv, ill, ghost, ghost_d, ghost_w, wall, wall_n)
 
 

@@ -171,6 +171,36 @@ def test_volume_closure_conserves_the_box_volume():
     assert abs(res.conservation["energy_rel_drift"]) < 1e-13
 
 
+def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
+    """A single row of particles between two walls, no free surfaces: every fit matrix G_i
+    is rank one (all pairs on the line), so every particle but the two whose mirror ghosts
+    behind the walls lie off the line is flagged ill-conditioned, counted each step, and falls back to first order with the pseudo-inverse of G_i
+    (geometry._pseudo_inverse). The row is then a first-order 1D scheme: Sod's L1 density
+    error at t = 0.2 is 0.0202 at 100 particles, against 0.0174 for the 1D solver at first
+    order (docs/verify/sod.json); before the fallback the particles got no fluxes at all."""
+    from lpjax.eos import PolytropicGas
+    from lpjax.riemann_exact import ExactRiemannSolver, Side
+    from lpjax.walls import Walls
+
+    n, h = 100, 0.01
+    x, _ = problems_nd.lattice((n, 1), (0, 0), (1, h))
+    left = x[:, 0] < 0.5
+    eos = PolytropicGas(1.4)
+    st = problems_nd.make_state(x, np.where(left, 1.0, 0.125), np.zeros_like(x), np.where(left, 1.0, 0.1),
+                                h * h, "float64", eos)
+    prob = solver_nd.ProblemND(st, eos, None, "line-sod", surfaces=False,
+                               walls=Walls.box((0.0, 0.0), (1.0, h), sides=["x-", "x+"]))
+    res = solver_nd.run(prob, 0.2)
+    assert res.diagnostics["ill_conditioned"] == (n - 2) * res.steps  # the end particles' wall ghosts span 2D
+    assert np.abs(np.asarray(res.state.u[:, 1])).max() < 1e-15  # nothing moves off the line (round-off)
+    ex = ExactRiemannSolver(Side(1.0, 0.0, 1.0), Side(0.125, 0.0, 0.1), 1.4)
+    X = np.asarray(res.state.x[:, 0])
+    err = np.mean(np.abs(np.asarray(res.state.rho) - ex.solution(X, 0.2, 0.5)[0]))
+    assert err < 0.025
+    assert abs(res.conservation["mass_rel_change"]) < 1e-14
+    assert abs(res.conservation["energy_rel_drift"]) < 1e-13
+
+
 def test_ghosts_flat_surface_isolated_and_collinear():
     # a block of lattice: the particles of its right face get ghosts in the 3 outward sectors
     x, h = problems_nd.lattice((10, 10), (0, 0), (1, 1))
