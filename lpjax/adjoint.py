@@ -118,6 +118,9 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     if problem.box is not None:
         raise ValueError("lpjax.adjoint plans free-space runs (walls and free surfaces); a "
                          "periodic box is not supported in a differentiated run yet")
+    if getattr(problem, "pulse", None) is not None:
+        raise ValueError("lpjax.adjoint differentiates runs whose pulse is instantaneous (in the initial "
+                         "pressure); a pulse with a length (beam.pulse_length > 0) is not supported yet")
     if not (step_margin >= 1.0 and pair_margin >= 1.0 and box_margin >= 0.0):
         raise ValueError("step_margin and pair_margin must be >= 1 and box_margin >= 0; got "
                          f"{step_margin}, {pair_margin}, {box_margin}")

@@ -6,7 +6,8 @@ A scene file (``scene.kind: mercury-jet``, configs/mercury-jet.yaml)::
     material:   lpjax.materials.Mercury: gamma, rho0, c0, p_cavitation, p_vapour
     beam:       sigma_x, sigma_y, x0, y0 (a Gaussian) or table (a CSV deposition in the
                 section's coordinates, as lpjax.scene_nd's), protons_per_pulse,
-                energy_per_proton (null: from the table), length, gruneisen
+                energy_per_proton (null: from the table), length, gruneisen, pulse_length
+                (s; 0: instantaneous)
     numerics:   order, cfl, limiter, precision, chunk, closure
     output:     dir, name, snapshots, plot, progress
 
@@ -121,7 +122,8 @@ def build_problem(cfg: Mapping):
     prob = problems_nd.mercury_jet(
         s["n"], radius=s["radius"], sigma_x=b["sigma_x"], sigma_y=b["sigma_y"], x0=b["x0"], y0=b["y0"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
-        length=b["length"], gruneisen=b["gruneisen"], eos=eos, transverse=beam_table(b), precision=prec)
+        length=b["length"], gruneisen=b["gruneisen"], eos=eos, transverse=beam_table(b),
+        pulse_length=b["pulse_length"], precision=prec)
     prob.name = s["name"]
     return prob
 

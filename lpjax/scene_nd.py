@@ -14,7 +14,8 @@ scene declares::
                 energy_density on a full grid, in the scene's coordinates: x from the
                 trough's middle, y from its floor; table_energy_unit, table_length_unit;
                 a relative path is taken from the working directory), protons_per_pulse,
-                energy_per_proton (null: from the table's absolute values), gruneisen
+                energy_per_proton (null: from the table's absolute values), gruneisen,
+                pulse_length (s; 0: instantaneous)
     gravity:    g (m/s^2); 0 builds a step without a gravity term
     numerics:   order, cfl, limiter, precision, chunk, closure
     output:     dir, name, snapshots, plot, progress
@@ -48,10 +49,11 @@ __all__ = ["KINDS", "SCHEMA", "resolve", "load_case", "build_problem", "run_case
 KINDS = ("powder-trough", "mercury-thimble", "mercury-jet")  # the jet's: lpjax.scene_jet
 CONTAINED = ("powder-trough", "mercury-thimble")  # a bed or pool in a container: this module
 
-TABLE_KEYS = {  # a deposition table instead of the Gaussian (every 2D scene's beam)
+TABLE_KEYS = {  # a deposition table instead of the Gaussian, and the pulse length (every 2D scene's beam)
     "table": None,  # CSV x, y, energy_density (a FLUKA export), in the scene's coordinates
     "table_energy_unit": Choice("GeV/cm^3", "J/m^3"),
     "table_length_unit": Choice("cm", "mm", "m"),
+    "pulse_length": 0.0,  # s; 0: instantaneous (the rise is in the initial pressure)
 }
 
 SCHEMA = {
@@ -167,6 +169,8 @@ def check_beam_energy(raw: Mapping, b: dict, default: float) -> None:
     table; written null without a table it is refused. Idempotent."""
     if b["table"] is not None and not isinstance(b["table"], str):
         raise ConfigError(f"beam.table must be the path of a CSV file; got {b['table']!r}")
+    if not _number("beam.pulse_length", b["pulse_length"]) >= 0:
+        raise ConfigError(f"beam.pulse_length must be >= 0 s (0: instantaneous); got {b['pulse_length']!r}")
     if b["energy_per_proton"] is None:
         if b["table"] is None:
             raw_beam = raw.get("beam") if isinstance(raw.get("beam"), Mapping) else {}
@@ -239,7 +243,7 @@ def build_problem(cfg: Mapping):
         s["n"], width=s["width"], depth=s["depth"], sigma=b["sigma"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
         gruneisen=b["gruneisen"], g=g, amplitude=s["amplitude"], wavelength=s["wavelength"],
-        seed=s["seed"], eos=eos, transverse=table, precision=prec)
+        seed=s["seed"], eos=eos, transverse=table, pulse_length=b["pulse_length"], precision=prec)
     if g == 0.0:
         prob.gravity = None  # the step is built without a gravity term
     prob.name = s["name"]

@@ -42,7 +42,9 @@ class ProblemND:
     for a periodic box with no free surface (the step then has no ghost logic).
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), ghosts behind them being mirror
     images; None: the step has no wall logic. ``gravity``: a constant acceleration
-    (tuple, one component per axis); None: the step has no gravity term.
+    (tuple, one component per axis); None: the step has no gravity term. ``pulse``: a
+    :class:`Pulse` that raises the pressure over its length; None: the step has no source
+    term (an instantaneous pulse is already in the initial pressure).
     """
 
     state: Particles
@@ -53,10 +55,37 @@ class ProblemND:
     walls: object = None
     gravity: tuple | None = None
     meta: dict = field(default_factory=dict)
+    pulse: "Pulse | None" = None
 
     @property
     def dim(self) -> int:
         return self.state.dim
+
+
+@dataclass
+class Pulse:
+    """A pressure rise dP (one value per particle, Pa) delivered uniformly over ``length``
+    seconds from t = 0 (lpjax.beam.PressureSource.pulse_fraction). Each step adds
+    dP (min(t + dt, tau) - min(t, tau)) / tau at fixed V; the internal energy this adds,
+    sum_i m_i (e(P + dP_i, V_i) - e(P, V_i)), is counted as the run's energy input."""
+
+    dP: object
+    length: float
+
+    def __post_init__(self):
+        if not (np.isfinite(self.length) and self.length > 0):
+            raise ValueError(f"pulse length must be > 0 s; got {self.length!r}")
+        dP = np.asarray(self.dP, float)
+        if not np.all(np.isfinite(dP)):
+            raise ValueError("pulse: the pressure rise must be finite everywhere")
+
+
+def _deposit(state, eos, pulse_dP, tau, t, dt):
+    """The pulse's share over [t, t + dt) added to P at fixed V; returns (state, energy in)."""
+    frac = (jnp.clip(t + dt, 0.0, tau) - jnp.clip(t, 0.0, tau)) / tau
+    P1 = state.P + frac * pulse_dP
+    dE = jnp.sum(state.m * (eos.internal_energy(P1, state.V) - eos.internal_energy(state.P, state.V)))
+    return Particles(state.x, state.V, state.u, P1, state.m), dE
 
 
 @dataclass
@@ -108,11 +137,11 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0):
     @jax.jit
-    def run_chunk(state, nset, eos, t, t_stop, cfl, parity0):
+    def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
 
         def body(carry, _):
-            (state, nset, t, status, fstep, fpart, ffield, k, nlow, nzero, nill, nsurf, pmax, par) = carry
+            (state, nset, t, status, fstep, fpart, ffield, k, nlow, nzero, nill, nsurf, pmax, par, ein) = carry
             active = (status == 0) & (t_stop - t > tol)
 
             def advance(_):
@@ -121,15 +150,18 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure)
-                return new, info, neighbours.update(nset, new.x), dt
+                dE = jnp.zeros((), t.dtype)
+                if pulse_dP is not None:  # only a problem with a pulse has a source term
+                    new, dE = _deposit(new, eos, pulse_dP, pulse_tau, t, dt)
+                return new, info, neighbours.update(nset, new.x), dt, dE
 
             def hold(_):  # the chunk's remaining steps after t_stop or a stop cost nothing
                 n = state.n
                 info = sweep.SweepInfo(jnp.full(n, order, jnp.int32), jnp.zeros(n, bool),
                                        jnp.zeros(n, bool), jnp.zeros((), jnp.int32))
-                return state, info, nset, jnp.zeros((), t.dtype)
+                return state, info, nset, jnp.zeros((), t.dtype), jnp.zeros((), t.dtype)
 
-            new, info, nset1, dt = jax.lax.cond(active, advance, hold, None)
+            new, info, nset1, dt, dE = jax.lax.cond(active, advance, hold, None)
             r1 = search_radius(new.volume, new.x.shape[1], box=box)
             regrow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > K)
                       | (STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, r1)) > nset.cutoff))
@@ -159,11 +191,11 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                      i32(nill + jnp.where(ok, jnp.sum(info.ill), 0)),
                      i32(jnp.maximum(nsurf, jnp.where(ok, jnp.sum(info.surface), 0))),
                      i32(jnp.maximum(pmax, jnp.where(ok | stop, info.pair_count, 0))),
-                     i32(jnp.where(ok, 1 - par, par)))
+                     i32(jnp.where(ok, 1 - par, par)), ein + jnp.where(ok, dE, 0.0))
             return carry, None
 
         i0 = jnp.zeros((), jnp.int32)
-        carry0 = (state, nset, t, i0, i0, i0, i0, i0, i0, i0, i0, i0, i0, parity0)
+        carry0 = (state, nset, t, i0, i0, i0, i0, i0, i0, i0, i0, i0, i0, parity0, jnp.zeros((), t.dtype))
         carry, _ = jax.lax.scan(body, carry0, None, length=chunk)
         return carry
 
@@ -198,6 +230,12 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     margin = CUTOFF_MARGIN
     nset, K = _allocate(state, box, margin=margin)
     stops = sorted({float(s) for s in output_times if 0 < s < t_end} | {float(t_end)})
+    pulse_args, energy_in = (), 0.0
+    if problem.pulse is not None:
+        dP = jnp.asarray(problem.pulse.dP, dtype)
+        if dP.shape != (state.n,):
+            raise ValueError(f"pulse: dP must have one value per particle, shape ({state.n},); got {dP.shape}")
+        pulse_args = (dP, jnp.asarray(problem.pulse.length, dtype))
     init = _totals(state, eos, gravity)
     t = jnp.asarray(0.0, dtype)
     steps, parity = 0, jnp.asarray(0, jnp.int32)
@@ -212,8 +250,9 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
                                gravity, int(volume_closure))
-                out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity)
-                (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity) = out
+                out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
+                (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein) = out
+                energy_in += float(ein)
                 status = int(status)
                 steps += int(k)
                 diag["particle_steps_below_order"] += int(nl)
@@ -250,7 +289,9 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             bar.close()
     wall = _time.perf_counter() - w0
     final = _totals(state, eos, gravity)
-    return ResultND(state, eos, problem, float(t), steps, _conservation(init, final), diag, wall, snaps)
+    diag["pulse_energy_in"] = energy_in
+    return ResultND(state, eos, problem, float(t), steps, _conservation(init, final, (0.0, energy_in)), diag,
+                    wall, snaps)
 
 
 def _totals(state, eos, gravity):

@@ -76,3 +76,41 @@ def test_cli_runs_the_jet_scene(tmp_path, capsys):
     run_dir = next(tmp_path.iterdir())
     for f in ("disruption.png", "summary.json", "particles.xdmf", "frame_00000.png"):
         assert (run_dir / f).exists(), f
+
+
+def test_pulse_with_a_length_is_counted_in_the_energy_and_softens_the_rise():
+    """beam.pulse_length: the rise is delivered over tau (solver_nd.Pulse) instead of being
+    in the initial pressure. The internal energy it adds is the run's energy input: a liquid
+    that holds its tension (no released tension, which adds energy) then conserves energy
+    to round-off once the input is counted. With mercury's cavitation, a 2 us pulse
+    (comparable to the 3.4 us acoustic time of the 5 mm radius) lets the jet relieve while
+    it is heated: at 4 us v_y is 11.4 m/s against 14.5 after the instantaneous pulse
+    (n = 16; docs/applications.md)."""
+    over = ["scene.n=16"]
+    base = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-jet.yaml", over))
+    prob = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-jet.yaml",
+                                                     over + ["beam.pulse_length=2e-6"]))
+    assert base.pulse is None and prob.pulse is not None
+    assert np.all(np.asarray(prob.state.P) == 0.0)  # nothing deposited before the pulse starts
+    np.testing.assert_array_equal(np.asarray(prob.pulse.dP), np.asarray(base.state.P))
+    v = scene_jet.disruption(solver_nd.run(prob, 4e-6).state)["v_y"]
+    v0 = scene_jet.disruption(solver_nd.run(base, 4e-6).state)["v_y"]
+    assert 0.6 * v0 < v < 0.9 * v0
+    tense = scene_nd.build_problem(scene_nd.load_case(
+        CONFIG_DIR / "mercury-jet.yaml", over + ["beam.pulse_length=2e-6", "material.p_cavitation=-1.5e9"]))
+    res = solver_nd.run(tense, 4e-6)
+    c = res.conservation
+    assert res.diagnostics["pulse_energy_in"] > 0
+    assert abs(c["energy_rel_drift"]) < 1e-12 < abs(c["energy_rel_change"])
+
+
+def test_bad_pulse_is_refused():
+    with pytest.raises(ConfigError, match="beam.pulse_length must be >= 0"):
+        scene_nd.load_case(CONFIG_DIR / "mercury-jet.yaml", ["beam.pulse_length=-1e-6"])
+    with pytest.raises(ValueError, match="pulse length must be > 0"):
+        solver_nd.Pulse(np.zeros(3), 0.0)
+    from lpjax import adjoint
+    prob = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-jet.yaml",
+                                                     ["scene.n=8", "beam.pulse_length=2e-6"]))
+    with pytest.raises(ValueError, match="pulse with a length"):
+        adjoint.plan(prob, 1e-6)
