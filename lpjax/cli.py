@@ -38,8 +38,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     p = sub.add_parser("run", help="run a case file", description=(
-        "Run a 1D case. Writes config.yaml, HDF5 snapshots, particles.xdmf, profiles.png "
-        "and summary.json to a new run directory; the last stdout line is a JSON summary."))
+        "Run a case: a 1D case or a 2D scene (powder trough, mercury thimble, mercury jet). "
+        "Writes config.yaml, HDF5 snapshots with an XDMF series, plots (1D: profiles.png; 2D: "
+        "frames and the headline's history) and summary.json to a new run directory; the last "
+        "stdout line is a JSON summary."))
     p.add_argument("config", nargs="?", metavar="CONFIG",
                    help="case file, or the name of a case in configs/ (see 'lpjax list'); "
                         "optional with --restart (the snapshot's case is used)")

@@ -83,9 +83,9 @@ def test_pulse_with_a_length_is_counted_in_the_energy_and_softens_the_rise():
     in the initial pressure. The internal energy it adds is the run's energy input: a liquid
     that holds its tension (no released tension, which adds energy) then conserves energy
     to round-off once the input is counted. With mercury's cavitation, a 2 us pulse
-    (comparable to the 3.4 us acoustic time of the 5 mm radius) lets the jet relieve while
-    it is heated: at 4 us v_y is 11.4 m/s against 14.5 after the instantaneous pulse
-    (n = 16; docs/applications.md)."""
+    (longer than the beam's acoustic time sigma_y / c = 0.55 us) lets the heated core
+    relieve while it is heated: at 4 us v_y is 11.4 m/s against 14.5 after the
+    instantaneous pulse (n = 16; docs/applications.md)."""
     over = ["scene.n=16"]
     base = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-jet.yaml", over))
     prob = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-jet.yaml",
