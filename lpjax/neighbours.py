@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import warnings
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -120,7 +121,13 @@ def allocate(x, radius, *, skin: float = 0.25, capacity_multiplier: float = 1.5,
             "back to an O(N^2) all-pairs list; pass allow_all_pairs=True to accept it")
     fn = _list_fn(bool(periodic), tuple(map(float, boxv)), cutoff, skin * cutoff, float(capacity_multiplier),
                   jnp.dtype(x.dtype).name)
-    nbrs = fn.allocate(_shift(x, origin, periodic))
+    with warnings.catch_warnings():
+        # jax-md 0.2.29 scatters its int64 candidate indices (x64 on) into an int32 array when it
+        # prunes a periodic dense list; the values are below N, so the cast is exact. Only that
+        # FutureWarning of jax's scatter is silenced, and only here.
+        warnings.filterwarnings("ignore", message="scatter inputs have incompatible types",
+                                category=FutureWarning)
+        nbrs = fn.allocate(_shift(x, origin, periodic))
     # jax-md makes a new (static) cell-list function at every allocation, though it only
     # depends on the list function's box and cutoff: keep the first, so that jitted code
     # taking the set is not compiled again after a reallocation of the same description.
