@@ -354,15 +354,6 @@ def deposition_of(transverse, longitudinal, protons_per_pulse, energy_per_proton
     return BeamDeposition(transverse, longitudinal, protons_per_pulse, energy_per_proton)
 
 
-def check_deposits(deposition: BeamDeposition, dP, x, target: str) -> None:
-    """Refuse a pulse that carries energy but deposits none at the particles ``x``, as a
-    table in other coordinates or units than the scene's would."""
-    if float(deposition.total_energy) > 0 and not np.any(np.asarray(dP) > 0):
-        lo, hi = np.round(np.min(x, 0), 6).tolist(), np.round(np.max(x, 0), 6).tolist()
-        raise ValueError(f"beam: the transverse profile deposits nothing in {target} (particles span x, y "
-                         f"from {lo} to {hi} m); a table's x, y are the scene's coordinates in its length unit")
-
-
 class PressureSource(eqx.Module):
     """Pressure rise dP = Gamma_G q of a pulse, instantaneous or spread over tau.
 
@@ -404,3 +395,18 @@ class PressureSource(eqx.Module):
     def increment(self, x, y, z, t0, t1):
         """Pressure rise over the step [t0, t1) (Pa)."""
         return self.pulse_fraction(t0, t1) * self.pressure_rise(x, y, z)
+
+
+def section_pressure_rise(transverse, longitudinal, protons_per_pulse, energy_per_proton, gruneisen, x,
+                          target: str):
+    """(BeamDeposition, dP) of a 2D scene's pulse at the particles ``x`` (N, 2), z = 0:
+    dP = Gamma_G q (:class:`PressureSource`), the deposition from :func:`deposition_of`.
+    A pulse that carries energy but deposits none at the particles is refused, as a table
+    in other coordinates or units than the scene's would."""
+    deposition = deposition_of(transverse, longitudinal, protons_per_pulse, energy_per_proton)
+    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], 0.0))
+    if float(deposition.total_energy) > 0 and not np.any(dP > 0):
+        lo, hi = np.round(np.min(x, 0), 6).tolist(), np.round(np.max(x, 0), 6).tolist()
+        raise ValueError(f"beam: the transverse profile deposits nothing in {target} (particles span x, y "
+                         f"from {lo} to {hi} m); a table's x, y are the scene's coordinates in its length unit")
+    return deposition, dP

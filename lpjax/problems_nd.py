@@ -237,7 +237,7 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     seminar gives no cross-section; docs/method_nd.md), the defaults chosen to give splash
     velocities of the experiment's order (0.1 to 0.5 m/s).
     """
-    from .beam import GaussianProfile, PressureSource, UniformLongitudinal, check_deposits, deposition_of
+    from .beam import GaussianProfile, UniformLongitudinal, section_pressure_rise
     from .materials import TungstenPowder
 
     n = _n(n)
@@ -265,9 +265,8 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     rho0 = float(eos.rho0)
     P = rho0 * g * (top - x[:, 1])
     profile = GaussianProfile(sigma, sigma, 0.0, 0.5 * depth) if transverse is None else transverse
-    deposition = deposition_of(profile, UniformLongitudinal(TROUGH_LENGTH), protons_per_pulse, energy_per_proton)
-    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], 0.0))
-    check_deposits(deposition, dP, x, "the bed")
+    deposition, dP = section_pressure_rise(profile, UniformLongitudinal(TROUGH_LENGTH), protons_per_pulse,
+                                           energy_per_proton, gruneisen, x, "the bed")
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), P + (0.0 if pulse_length else dP), h * h,
                     precision, eos)
     walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, depth), sides=["x-", "x+", "y-"])
@@ -323,7 +322,7 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
     thermodynamic data; the energy per proton chosen to give peak depositions of tens of
     J/g at 1e13 protons, MERIT's order).
     """
-    from .beam import GaussianProfile, PressureSource, UniformLongitudinal, check_deposits, deposition_of
+    from .beam import GaussianProfile, UniformLongitudinal, section_pressure_rise
     from .materials import Mercury
 
     n = _n(n)
@@ -333,9 +332,8 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
     x, h = lattice((n, n), (-radius, -radius), (radius, radius))
     x = x[np.linalg.norm(x, axis=1) <= radius]
     profile = GaussianProfile(sigma_x, sigma_y, x0, y0) if transverse is None else transverse
-    deposition = deposition_of(profile, UniformLongitudinal(length), protons_per_pulse, energy_per_proton)
-    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], 0.0))
-    check_deposits(deposition, dP, x, "the jet")
+    deposition, dP = section_pressure_rise(profile, UniformLongitudinal(length), protons_per_pulse,
+                                           energy_per_proton, gruneisen, x, "the jet")
     rho0 = float(eos.rho0)
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), 0.0 * dP if pulse_length else dP, h.prod(),
                     precision, eos)

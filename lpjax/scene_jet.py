@@ -34,7 +34,7 @@ import numpy as np
 from .config import Choice, ConfigError, Required, validate
 from .scene1d import _count, _number
 from .scene_nd import SCHEMA as SCHEMA_ND
-from .scene_nd import TABLE_KEYS, beam_table, check_beam_energy, check_numerics_and_output
+from .scene_nd import TABLE_KEYS, beam_table, check_beam_source, check_numerics_and_output
 
 DEFAULT_ENERGY_PER_PROTON = 1.0e-10  # J in the jet per proton over the beam length, when no table gives it
 
@@ -98,7 +98,7 @@ def resolve(cfg: Mapping) -> dict:
             raise ConfigError(f"beam.{key} must be > 0; got {b[key]!r}")
     if not _number("beam.protons_per_pulse", b["protons_per_pulse"]) >= 0:
         raise ConfigError(f"beam.protons_per_pulse must be >= 0; got {b['protons_per_pulse']!r}")
-    check_beam_energy(cfg, b, DEFAULT_ENERGY_PER_PROTON)
+    check_beam_source(cfg, b, DEFAULT_ENERGY_PER_PROTON)
     for key in ("x0", "y0"):
         _number(f"beam.{key}", b[key])
     check_numerics_and_output(out)

@@ -156,17 +156,18 @@ def resolve(cfg: Mapping) -> dict:
             raise ConfigError(f"beam.{key} must be > 0; got {b[key]!r}")
     if not _number("beam.protons_per_pulse", b["protons_per_pulse"]) >= 0:
         raise ConfigError(f"beam.protons_per_pulse must be >= 0; got {b['protons_per_pulse']!r}")
-    check_beam_energy(cfg, b, DEFAULT_ENERGY_PER_PROTON)
+    check_beam_source(cfg, b, DEFAULT_ENERGY_PER_PROTON)
     if not _number("gravity", out["gravity"]) >= 0:
         raise ConfigError(f"gravity (g, m/s^2, pointing down) must be >= 0; got {out['gravity']!r}")
     check_numerics_and_output(out)
     return out
 
 
-def check_beam_energy(raw: Mapping, b: dict, default: float) -> None:
-    """beam.table and beam.energy_per_proton of a resolved beam section ``b``: left out
-    (None) the energy comes from the table's absolute values, or is ``default`` without a
-    table; written null without a table it is refused. Idempotent."""
+def check_beam_source(raw: Mapping, b: dict, default: float) -> None:
+    """The beam keys every 2D scene shares, in a resolved beam section ``b``: table (a
+    path), pulse_length (>= 0 s) and energy_per_proton. Left out (None), the energy comes
+    from the table's absolute values, or is ``default`` without a table; written null
+    without a table it is refused. Idempotent."""
     if b["table"] is not None and not isinstance(b["table"], str):
         raise ConfigError(f"beam.table must be the path of a CSV file; got {b['table']!r}")
     if not _number("beam.pulse_length", b["pulse_length"]) >= 0:

@@ -140,6 +140,12 @@ def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool
     return f.P, sel(f.u_left, f.u_right)
 
 
+def _closing_area(geo: Geometry, A, vac):
+    """A_w = -(sum_j A_ij + sum_vacuum A_ig) at particles next to a wall, else 0: the
+    wall face that closes a particle's faces."""
+    return jnp.where(jnp.any(geo.wall, axis=1), -(jnp.sum(A, axis=1) + jnp.sum(vac, axis=1)), 0.0)
+
+
 def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis: int):
     """The wall face of each particle next to a wall in the sweep along ``axis``
     (:mod:`lpjax.walls`): the area that closes its faces, A_w = -(sum_j A_ij + sum_vacuum
@@ -147,8 +153,7 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis: int):
     acoustic Riemann problem against its mirror image across the wall normal to ``axis``
     (u_g = -u_a; none: the wall is parallel to the axis, u_g = u_a, P* = P_i)."""
     vac = jnp.where(geo.wall, 0.0, Ag)
-    at_wall = jnp.any(geo.wall, axis=1)
-    Aw = jnp.where(at_wall, -(jnp.sum(A, axis=1) + jnp.sum(vac, axis=1)), 0.0)
+    Aw = _closing_area(geo, A, vac)
     normal_wall = jnp.any(geo.wall & (jnp.abs(geo.wall_n[..., axis]) > 0.5), axis=1)
     ug = jnp.where(normal_wall, -ua, ua)
     left_is_i = Aw > 0
@@ -185,7 +190,7 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     Z = rho * c
     if walls is not None:  # one closing wall face per particle; the other ghosts are vacuum
         Aw, Pw, uw, Ag = _wall_face(geo, A, Ag, ua, P, rho, c, eos, axis)
-        Awv = jnp.where(jnp.any(geo.wall, axis=1), -(jnp.sum(Av, axis=1) + jnp.sum(Ag, axis=1)), 0.0)
+        Awv = Aw if Av is A else _closing_area(geo, Av, Ag)  # the volume equation's own wall face
     F = jnp.stack([ua, P], axis=-1)
     F1_i = jnp.broadcast_to(F[:, None, :], pairs.d.shape[:2] + (2,))
     F1_j = F[pairs.j]

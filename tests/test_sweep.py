@@ -20,6 +20,27 @@ def _lattice_pairs(n=12, jitter=0.0, dim=2, seed=0):
     return jnp.asarray(x), vol, r, (1.0,) * dim
 
 
+def _jittered_areas(n, seed, axis, fixed_below):
+    """Pairs, volumes, one axis's least-squares areas and the fixed particles (y below
+    ``fixed_below``, or none) on a periodic lattice jittered by 20%."""
+    x, vol, r, box = _lattice_pairs(n=n, jitter=0.2, seed=seed)
+    p = all_pairs(x, r, box)
+    geo = build(p, vol, r, surfaces=False)
+    A = jnp.where(p.mask, pair_area(p, geo, axis), 0.0)
+    fixed = (x[:, 1] < fixed_below) if fixed_below is not None else jnp.zeros(x.shape[0], bool)
+    return x, vol, p, A, fixed
+
+
+def _assert_antisymmetric(p, A, stride):
+    """Each pair of every ``stride``-th particle is held once from the other side, with
+    A_ji == -A_ij exactly."""
+    j, m, A = np.asarray(p.j), np.asarray(p.mask), np.asarray(A)
+    for i in range(0, j.shape[0], stride):
+        for s in np.nonzero(m[i])[0]:
+            back = np.nonzero((j[j[i, s]] == i) & m[j[i, s]])[0]
+            assert len(back) == 1 and A[j[i, s], back[0]] == -A[i, s]
+
+
 @pytest.mark.parametrize("dim", [2, 3])
 def test_cell_list_pairs_equal_all_pairs(dim):
     x, vol, r, box = _lattice_pairs(n=16 if dim == 2 else 10, jitter=0.3, dim=dim)
@@ -74,12 +95,7 @@ def test_areas_antisymmetric_and_consistent(jitter):
     geo = build(p, vol, r, surfaces=False)
     for axis in (0, 1):
         A = np.asarray(jnp.where(p.mask, pair_area(p, geo, axis), 0.0))
-        j = np.asarray(p.j)
-        for i in range(0, x.shape[0], 7):
-            for s in np.nonzero(np.asarray(p.mask[i]))[0]:
-                jj = j[i, s]
-                back = np.nonzero((j[jj] == i) & np.asarray(p.mask[jj]))[0]
-                assert len(back) == 1 and A[jj, back[0]] == -A[i, s]
+        _assert_antisymmetric(p, A, 7)
         if jitter == 0.0:
             d = np.asarray(p.d)
             np.testing.assert_allclose(A.sum(1), 0.0, atol=1e-15)
@@ -95,11 +111,7 @@ def test_closure_correction_closes_and_stays_antisymmetric(fixed_edge):
     areas stay exactly antisymmetric. The price is in the linear consistency
     sum_j A_ij (d_ij / 2)^T = Vol I, which neither set meets on these points: its mean error
     goes from 2.7% to 6.2% (docs/method_nd.md). Fixed (free-surface) particles are left."""
-    x, vol, r, box = _lattice_pairs(n=16, jitter=0.2, seed=3)
-    p = all_pairs(x, r, box)
-    geo = build(p, vol, r, surfaces=False)
-    A = jnp.where(p.mask, pair_area(p, geo, 0), 0.0)
-    fixed = (x[:, 1] < 0.2) if fixed_edge else jnp.zeros(x.shape[0], bool)
+    x, vol, p, A, fixed = _jittered_areas(16, 3, 0, 0.2 if fixed_edge else None)
     free = ~np.asarray(fixed)
     scale = float(jnp.mean(jnp.sum(jnp.abs(A), axis=1)))
 
@@ -111,11 +123,7 @@ def test_closure_correction_closes_and_stays_antisymmetric(fixed_edge):
     assert r5.mean() < 0.05 * r0.mean()
     assert r400.max() < 1e-5  # converges to exact closure
     Ac = close(p, A, fixed, 5)
-    j, m, Acn = np.asarray(p.j), np.asarray(p.mask), np.asarray(Ac)
-    for i in range(0, x.shape[0], 5):
-        for s in np.nonzero(m[i])[0]:
-            back = np.nonzero((j[j[i, s]] == i) & m[j[i, s]])[0]
-            assert Acn[j[i, s], back[0]] == -Acn[i, s]
+    _assert_antisymmetric(p, Ac, 5)
     cons = np.asarray(jnp.einsum("nk,nkb->nb", Ac, p.d)) / 2 / np.asarray(vol)[:, None]
     assert np.abs(cons[:, 0] - 1).mean() < 0.1 and np.abs(cons[:, 1]).mean() < 0.1
     if fixed_edge:  # a fixed particle keeps its residual unless a free neighbour's lam reaches it
@@ -127,11 +135,7 @@ def test_exact_closure_equals_the_dense_solve(fixed_edge):
     """geometry.close_exact (conjugate gradients) against its slow twin, a dense
     least-squares solve of the same graph-Laplacian problem: the corrected areas agree,
     close to round-off on every free particle and stay exactly antisymmetric."""
-    x, vol, r, box = _lattice_pairs(n=12, jitter=0.2, seed=5)
-    p = all_pairs(x, r, box)
-    geo = build(p, vol, r, surfaces=False)
-    A = jnp.where(p.mask, pair_area(p, geo, 1), 0.0)
-    fixed = (x[:, 1] < 0.25) if fixed_edge else jnp.zeros(x.shape[0], bool)
+    x, vol, p, A, fixed = _jittered_areas(12, 5, 1, 0.25 if fixed_edge else None)
     free = ~np.asarray(fixed)
     N = x.shape[0]
     W = np.zeros((N, N))
@@ -149,10 +153,7 @@ def test_exact_closure_equals_the_dense_solve(fixed_edge):
     np.testing.assert_allclose(got, want, atol=1e-11 * scale)
     assert np.abs(got.sum(1))[free].max() < 1e-11 * scale
     assert np.abs(b).mean() > 1e-2 * scale  # there was a residual to close
-    for i in range(0, N, 7):
-        for s in np.nonzero(m[i])[0]:
-            back = np.nonzero((j[j[i, s]] == i) & m[j[i, s]])[0]
-            assert got[j[i, s], back[0]] == -got[i, s]
+    _assert_antisymmetric(p, got, 7)
 
 
 def test_volume_closure_conserves_the_box_volume():
