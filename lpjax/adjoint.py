@@ -233,11 +233,18 @@ CHECKPOINT_MEMORY = 2**30  # bytes the stored checkpoints may take with checkpoi
 
 def auto_checkpoints(state: Particles, p: Plan, memory: float = CHECKPOINT_MEMORY) -> int:
     """As many checkpoints as ``memory`` holds (one carries the particles, the neighbour
-    set and the solver state), at most ``p.max_steps`` (then every step is stored and
-    none is recomputed twice) and at least 2."""
+    set and the solver state), at most ``p.max_steps - 1`` and at least 2. A run stops
+    before ``max_steps`` (the plan's step margin), so ``max_steps - 1`` checkpoints store
+    every step it takes and none is recomputed twice.
+
+    Why not ``max_steps``: equinox (0.13.8) then takes a fast path in its checkpointed
+    backward pass (``checkpoints == max_steps``) that gave a wrong gradient when the
+    pullback was vmapped (``jax.jacrev``): -39.4 against 0.0807 for d v / d Gamma of the
+    small powder scene at 2e11 protons, where ``jax.grad`` of the same run, and jacrev
+    with 61 or 107 checkpoints, agree with forward mode (docs/calibration.md)."""
     leaves = jax.tree.leaves((state, p.nset))
     per = sum(int(np.prod(a.shape)) * jnp.dtype(a.dtype).itemsize for a in leaves) + 256
-    return int(max(2, min(p.max_steps, memory // per)))
+    return int(max(2, min(p.max_steps - 1, memory // per)))
 
 
 def rollout(state: Particles, eos, p: Plan, *, checkpoints: int | None | str = "auto",
@@ -250,7 +257,8 @@ def rollout(state: Particles, eos, p: Plan, *, checkpoints: int | None | str = "
         p: the :class:`Plan` (its neighbour set was allocated for this problem).
         checkpoints: diffrax.RecursiveCheckpointAdjoint's number of checkpoints.
             "auto" (default): :func:`auto_checkpoints`, every step when CHECKPOINT_MEMORY
-            holds them (the backward pass then recomputes each step once); None:
+            holds them (the backward pass then recomputes each step once); an integer
+            (at most ``p.max_steps - 1`` are used, see :func:`auto_checkpoints`); None:
             diffrax's default for ``p.max_steps`` (about log2 of it: least memory, each
             step recomputed about log2(max_steps) times; docs/calibration.md).
         progress: a tqdm bar over time (diffrax.TqdmProgressMeter).
@@ -263,6 +271,10 @@ def rollout(state: Particles, eos, p: Plan, *, checkpoints: int | None | str = "
         raise ValueError(f"the plan was made for {p.nset.idx.shape[0]} particles; the state has {state.n}")
     if checkpoints == "auto":
         checkpoints = auto_checkpoints(state, p)
+    elif checkpoints is not None:
+        if not (isinstance(checkpoints, (int, np.integer)) and checkpoints >= 1):
+            raise ValueError(f"checkpoints must be 'auto', None or an integer >= 1; got {checkpoints!r}")
+        checkpoints = int(min(checkpoints, max(1, p.max_steps - 1)))  # see auto_checkpoints
     dt0 = sweep.stable_dt(state, eos, neighbours.candidates(p.nset), p.cfl, None)
     dtype = state.x.dtype
     sol = diffrax.diffeqsolve(

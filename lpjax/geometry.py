@@ -147,16 +147,32 @@ def build(pairs: Pairs, volume, radius, surfaces: bool = True, x=None, walls=Non
     return Geometry(Ginv, volume[:, None, None] * Ginv, ill, ghost, ghost_d, ghost_w, wall, wall_n)
 
 
-def pair_area(pairs: Pairs, geo: Geometry, axis: int):
+def component(a, axis, dim: int = -1):
+    """``a``'s ``axis`` component along its array dimension ``dim``; ``axis`` a Python int
+    or a traced integer (the Strang sweeps of one step share one trace, their axes traced:
+    :func:`lpjax.sweep.step`)."""
+    dim = dim % a.ndim
+    if isinstance(axis, int):
+        return jax.lax.index_in_dim(a, axis, dim, keepdims=False)
+    return jax.lax.dynamic_index_in_dim(a, axis, dim, keepdims=False)
+
+
+def with_component(a, axis, v):
+    """``a`` (..., d) with its last dimension's ``axis`` component replaced by ``v`` (...,),
+    ``axis`` an int or traced (a selection: the other components are untouched)."""
+    return jnp.where(jnp.arange(a.shape[-1]) == axis, v[..., None], a)
+
+
+def pair_area(pairs: Pairs, geo: Geometry, axis):
     """The ``axis`` component of A_ij = w_ij (E_i + E_j) d_ij, (N, K); exactly -A_ji."""
-    Ea = geo.E[:, axis, :]  # (N, d)
+    Ea = component(geo.E, axis, 1)  # (N, d)
     Esum = Ea[:, None, :] + Ea[pairs.j]
     return pairs.w * jnp.sum(Esum * pairs.d, axis=-1)
 
 
-def ghost_area(geo: Geometry, axis: int):
+def ghost_area(geo: Geometry, axis):
     """The ``axis`` component of the vacuum faces A_ig = 2 w_ig E_i d_ig, (N, S)."""
-    return 2.0 * geo.ghost_w * jnp.einsum("nb,nsb->ns", geo.E[:, axis, :], geo.ghost_d)
+    return 2.0 * geo.ghost_w * jnp.einsum("nb,nsb->ns", component(geo.E, axis, 1), geo.ghost_d)
 
 
 def gradient(pairs: Pairs, geo: Geometry, f):

@@ -49,7 +49,8 @@ import jax
 import jax.numpy as jnp
 
 from . import acoustic
-from .geometry import CLOSURE_ITERS, Geometry, build, close, close_exact, cone_mask, ghost_area, gradient, one_sided_derivative, pair_area
+from .geometry import (CLOSURE_ITERS, Geometry, build, close, close_exact, component, cone_mask, ghost_area, gradient,
+                       one_sided_derivative, pair_area, with_component)
 from .eos import safe_sqrt
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .neighbours import Candidates
@@ -146,7 +147,7 @@ def _closing_area(geo: Geometry, A, vac):
     return jnp.where(jnp.any(geo.wall, axis=1), -(jnp.sum(A, axis=1) + jnp.sum(vac, axis=1)), 0.0)
 
 
-def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis: int):
+def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
     """The wall face of each particle next to a wall in the sweep along ``axis``
     (:mod:`lpjax.walls`): the area that closes its faces, A_w = -(sum_j A_ij + sum_vacuum
     A_ig), so that a uniform pressure exerts no force on it, and (P*, u* seen by i) of the
@@ -154,7 +155,7 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis: int):
     (u_g = -u_a; none: the wall is parallel to the axis, u_g = u_a, P* = P_i)."""
     vac = jnp.where(geo.wall, 0.0, Ag)
     Aw = _closing_area(geo, A, vac)
-    normal_wall = jnp.any(geo.wall & (jnp.abs(geo.wall_n[..., axis]) > 0.5), axis=1)
+    normal_wall = jnp.any(geo.wall & (jnp.abs(component(geo.wall_n, axis)) > 0.5), axis=1)
     ug = jnp.where(normal_wall, -ua, ua)
     left_is_i = Aw > 0
     u_l, u_r = jnp.where(left_is_i, ua, ug), jnp.where(left_is_i, ug, ua)
@@ -163,22 +164,24 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis: int):
     return Aw, f.P, jnp.where(left_is_i, f.u_left, f.u_right), vac
 
 
-def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: str, K: int,
+def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0):
-    """One sweep of length dt along ``axis``; returns the new state and a SweepInfo.
+    """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
+    state and a SweepInfo.
     ``step_pairs``: the step's pair set (:func:`lpjax.pairs.refresh`); else found here.
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images."""
     N, dim = state.x.shape
-    ua = state.u[:, axis]
-    x_mid = state.x.at[:, axis].add(0.5 * dt * ua)
+    ua = component(state.u, axis)
+    xa = component(state.x, axis)
+    x_mid = with_component(state.x, axis, xa + 0.5 * dt * ua)
     vol = state.volume
     radius = search_radius(vol, dim, box=box)
     pairs = compact(x_mid, radius, cand, K, box) if step_pairs is None else refresh(step_pairs, x_mid, radius, box)
     geo = build(pairs, vol, radius, surfaces, x_mid, walls)
     # Volumes at mid-sweep, consistent with the mid-sweep positions: the pair areas close
     # (sum_j A_ij = 0) to second order only when Vol matches the particle configuration.
-    div = gradient(pairs, geo, ua)[:, axis]
+    div = component(gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
     A = close(pairs, A0, geo.surface | jump(pairs, state.P), closure) if closure else A0
@@ -196,7 +199,8 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
     F1_j = F[pairs.j]
     if order == 2:
         g = limited_gradient(pairs, geo, F, vol, limiter)  # (N, d, 2)
-        Fh = jnp.stack([ua - 0.5 * dt * V * g[:, axis, 1], P - 0.5 * dt * rho * c * c * g[:, axis, 0]], -1)
+        ga = component(g, axis, 1)  # (N, 2): d(u_a, P)/dx_a
+        Fh = jnp.stack([ua - 0.5 * dt * V * ga[:, 1], P - 0.5 * dt * rho * c * c * ga[:, 0]], -1)
         half = 0.5 * pairs.d
         face_i = Fh[:, None, :] + jnp.einsum("nkb,nbf->nkf", half, g)
         face_j = Fh[pairs.j] - jnp.einsum("nkb,nkbf->nkf", half, g[pairs.j])
@@ -238,10 +242,10 @@ def sweep(state: Particles, eos, cand, axis: int, dt, *, order: int, limiter: st
         Ps, us, level = jax.lax.cond(jnp.any(bad), redo, lambda a: a, (Ps, us, level))
         V1, u1, P1 = update(Ps, us)
     level = jnp.where(admissible(V1, P1, u1, eos), level, -1)
-    x1 = state.x.at[:, axis].add(0.5 * dt * (ua + u1))
+    x1 = with_component(state.x, axis, xa + 0.5 * dt * (ua + u1))
     if box is not None:
         x1 = jnp.mod(x1, jnp.asarray(box, x1.dtype))
-    new = Particles(x1, V1, state.u.at[:, axis].set(u1), P1, m)
+    new = Particles(x1, V1, with_component(state.u, axis, u1), P1, m)
     return new, SweepInfo(level, geo.ill, geo.surface, jnp.max(pairs.count))
 
 
@@ -253,6 +257,17 @@ def sequence(dim: int, parity: int):
     return seq
 
 
+def traced_sequence(dim: int, parity):
+    """:func:`sequence` for a traced ``parity``: the same fractions, each axis an int32
+    scalar (parity 0: 0, 1, ..; parity 1: reversed). One trace serves both orders, so a
+    step compiles its sweeps once (not once per branch of a ``lax.cond``) and a vmapped
+    step computes one sequence per row, not both."""
+    if isinstance(parity, int):
+        return sequence(dim, parity)
+    axes = jnp.where(parity == 0, jnp.arange(dim, dtype=jnp.int32), jnp.arange(dim - 1, -1, -1, dtype=jnp.int32))
+    return [(axes[a], frac) for a, frac in sequence(dim, 0)]
+
+
 def kick(state: Particles, gravity, dt):
     """u <- u + g dt: a body force on every particle (internal energy and P unchanged, so
     the total energy changes by the work of gravity)."""
@@ -262,7 +277,8 @@ def kick(state: Particles, gravity, dt):
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0):
-    """One Strang-split LP step; ``parity`` (traced 0/1) picks the sweep order.
+    """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
+    (:func:`traced_sequence`).
 
     ``gravity`` (a static vector, or None: no gravity term in the step) enters as half
     kicks before and after the sweeps (Strang splitting of the source), which is exact
@@ -271,25 +287,20 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     if gravity is not None:
         state = kick(state, gravity, 0.5 * dt)
 
-    def run(seq):
-        def f(s):
-            s_ = s
-            base = compact(s.x, search_radius(s.volume, dim, box=box) * STEP_SLACK, cand, K, box)
-            lvl = jnp.full(s.n, order, jnp.int32)
-            ill = jnp.zeros(s.n, bool)
-            surf = jnp.zeros(s.n, bool)
-            cnt = jnp.zeros((), jnp.int32)
-            for axis, frac in seq:
-                s_, info = sweep(s_, eos, cand, axis, frac * dt, order=order, limiter=limiter,
-                                 K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
-                                 step_pairs=base, walls=walls, volume_closure=volume_closure)
-                lvl = jnp.minimum(lvl, info.level)
-                ill, surf = ill | info.ill, surf | info.surface
-                cnt = jnp.maximum(cnt, info.pair_count.astype(jnp.int32))
-            return s_, SweepInfo(lvl, ill, surf, cnt)
-        return f
-
-    new, info = jax.lax.cond(parity == 0, run(sequence(dim, 0)), run(sequence(dim, 1)), state)
+    base = compact(state.x, search_radius(state.volume, dim, box=box) * STEP_SLACK, cand, K, box)
+    lvl = jnp.full(state.n, order, jnp.int32)
+    ill = jnp.zeros(state.n, bool)
+    surf = jnp.zeros(state.n, bool)
+    cnt = jnp.zeros((), jnp.int32)
+    new = state
+    for axis, frac in traced_sequence(dim, parity):
+        new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
+                        K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
+                        step_pairs=base, walls=walls, volume_closure=volume_closure)
+        lvl = jnp.minimum(lvl, si.level)
+        ill, surf = ill | si.ill, surf | si.surface
+        cnt = jnp.maximum(cnt, si.pair_count.astype(jnp.int32))
+    info = SweepInfo(lvl, ill, surf, cnt)
     if gravity is not None:
         new = kick(new, gravity, 0.5 * dt)
     return new, info

@@ -311,3 +311,52 @@ def test_strang_sequence():
     assert sweep.sequence(2, 1) == [(1, 0.5), (0, 1.0), (1, 0.5)]
     assert sweep.sequence(3, 0) == [(0, 0.5), (1, 0.5), (2, 1.0), (1, 0.5), (0, 0.5)]
     assert sweep.sequence(3, 1) == [(2, 0.5), (1, 0.5), (0, 1.0), (1, 0.5), (2, 0.5)]
+
+
+def test_traced_sequence_is_the_strang_sequence():
+    """The step's traced axes (one trace for both parities) are sweep.sequence's."""
+    import jax
+
+    for dim in (2, 3):
+        for parity in (0, 1):
+            seq = sweep.sequence(dim, parity)
+            axes = jax.jit(lambda p, dim=dim: jnp.stack([a for a, _ in sweep.traced_sequence(dim, p)]))(
+                jnp.asarray(parity, jnp.int32))
+            assert np.asarray(axes).tolist() == [a for a, _ in seq]
+            assert [f for _, f in sweep.traced_sequence(dim, jnp.asarray(parity))] == [f for _, f in seq]
+            assert sweep.traced_sequence(dim, parity) == seq  # a Python parity stays static
+
+
+def test_traced_axes_step_equals_the_static_sweeps():
+    """sweep.step's exact twin: the static sequence of sweeps (Python-int axes) on the
+    step's pair set, with the half kicks of gravity around it, on the powder trough (walls,
+    free surface, gravity, order 2); both parities, to round-off."""
+    import jax
+
+    from lpjax.pairs import STEP_SLACK
+    from lpjax.scene_nd import build_problem, load_case, resolve
+
+    prob = build_problem(resolve(load_case("configs/powder-trough.yaml", ["scene.n=8"])))
+    gravity = solver_nd._gravity(prob.gravity, 2)
+    st, eos = prob.state, prob.eos
+    nset, K = solver_nd._allocate(st, prob.box)
+    cand = neighbours.candidates(nset)
+    kw = dict(order=2, limiter="extremum", K=K, box=prob.box, surfaces=prob.surfaces, walls=prob.walls)
+    dt = 0.2 * float(sweep.stable_dt(st, eos, cand, 0.4, prob.box))
+
+    def static_twin(s, parity):
+        s = sweep.kick(s, gravity, 0.5 * dt)
+        base = compact(s.x, search_radius(s.volume, 2) * STEP_SLACK, cand, K)
+        for axis, frac in sweep.sequence(2, parity):
+            s, _ = sweep.sweep(s, eos, cand, axis, frac * dt, step_pairs=base, **kw)
+        return sweep.kick(s, gravity, 0.5 * dt)
+
+    static_twin = jax.jit(static_twin, static_argnums=1)
+    traced = jax.jit(lambda s, par: sweep.step(s, eos, cand, dt, par, gravity=gravity, **kw)[0])
+    for parity in (0, 1):
+        want = static_twin(st, parity)
+        got = traced(st, jnp.asarray(parity, jnp.int32))
+        for f in ("x", "u", "V", "P"):
+            a, b = np.asarray(getattr(got, f)), np.asarray(getattr(want, f))
+            np.testing.assert_allclose(a, b, rtol=1e-11, atol=1e-11 * np.abs(b).max(), err_msg=f"{parity} {f}")
+        assert not np.allclose(np.asarray(want.u), np.asarray(st.u))  # the step moved the bed
