@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import jax
-import numpy as np
 
 import lpjax
 from lpjax.apcloud import verify as V

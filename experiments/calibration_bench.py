@@ -5,6 +5,7 @@
     python experiments/calibration_bench.py calibrate  # the shipped example, start to end
     python experiments/calibration_bench.py ratio      # gradient / forward time, two checkpoint schedules
     python experiments/calibration_bench.py fdsteps    # central differences in gamma at five steps
+    python experiments/calibration_bench.py rows       # three rows: vmapped against one by one
 
 Each part writes experiments/results/calibration_<part>.json and prints it.
 """
@@ -118,6 +119,25 @@ def fd_steps(config="configs/powder-trough.yaml", name="gamma", rels=(1e-2, 1e-3
     return {"config": config, "parameter": name, "rows": rows}
 
 
+def rows(config="configs/powder-trough.yaml", overrides=("scene.n=8", "scene.t_end=3e-4"),
+         intensities=(1e11, 2e11, 4e11)):
+    """The Jacobian rows of a calibration at three intensities (the test scene): one vmapped
+    batch (calibrate.rows_jacobian) against the rows one by one (calibrate.row_jacobian),
+    compile included in the first call, then the best of two later calls."""
+    model = calibrate.SplashModel(load_case(config, list(overrides)))
+    theta = {**model.theta0, "gruneisen": 1.2}
+    model.make_plan(theta, np.asarray(intensities))
+    seq = lambda: [calibrate.row_jacobian(model, theta, I)[1]["gruneisen"] for I in intensities]  # noqa: E731
+    vm = lambda: calibrate.rows_jacobian(model, theta, np.asarray(intensities))[1]["gruneisen"]  # noqa: E731
+    c_seq, t_seq, j_seq = _timed(seq)
+    c_vm, t_vm, j_vm = _timed(vm)
+    diff = float(np.max(np.abs(np.ravel(j_vm) - np.ravel(j_seq)) / np.abs(np.ravel(j_seq))))
+    return {"config": config, "overrides": list(overrides), "particles": int(model.arrays.x.shape[0]),
+            "rows": len(intensities), "sequential_compile_and_run_s": c_seq, "sequential_s": t_seq,
+            "vmapped_compile_and_run_s": c_vm, "vmapped_s": t_vm, "vmapped_over_sequential": t_vm / t_seq,
+            "max_relative_difference_dv_dgruneisen": diff}
+
+
 def _at(model, theta, I):
     p = model.problem_at(theta, I)
     return p.state, p.eos
@@ -173,7 +193,7 @@ if __name__ == "__main__":
     lpjax.set_precision("float64")
     part = sys.argv[1] if len(sys.argv) > 1 else "gradient"
     fn = {"gradient": gradient, "memory": memory, "calibrate": calibrate_example, "ratio": ratio,
-          "fdsteps": fd_steps}[part]
+          "fdsteps": fd_steps, "rows": rows}[part]
     res = fn()
     OUT.mkdir(exist_ok=True)
     (OUT / f"calibration_{part}.json").write_text(json.dumps(res, indent=1))

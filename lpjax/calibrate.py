@@ -412,10 +412,41 @@ def _residuals(y, J, data: Measurements, rows):
     return np.asarray(r), np.asarray(Jr)
 
 
+@eqx.filter_jit
+def _rows_jacobian(theta, arrays, plan, rho0, intensities, outputs):
+    """:func:`_row_jacobian` for every row at once: ``jax.vmap`` over the intensities (one
+    simulation per row, each with its own CFL steps; the batched loop runs until the
+    slowest row is done, the others masked)."""
+    return jax.vmap(lambda I: _row_jacobian(theta, arrays, plan, rho0, I, outputs))(intensities)
+
+
+def rows_jacobian(model: "SplashModel", theta: Mapping, intensities, outputs=(0,)):
+    """Host wrapper of the vmapped rows: (y (R, n_out), dy/dtheta as a dict of (R, n_out)
+    per coefficient, the batched Status)."""
+    th = {**model.theta0, **{k: float(v) for k, v in theta.items()}}
+    dt = model.arrays.x.dtype
+    y, J, status = _rows_jacobian(jnp.asarray([th[k] for k in PARAMETERS], dt), model.arrays, model.plan,
+                                  float(model.cfg["material"]["rho0"]), jnp.asarray(intensities, dt),
+                                  tuple(outputs))
+    return np.asarray(y), {k: np.asarray(J[:, :, i]) for i, k in enumerate(PARAMETERS)}, status
+
+
+ROWS = ("sequential", "vmap")
+
+
+def _row_in_z(y, J, params, dT, outputs):
+    """One row's predictions (v, h; h NaN when not computed) and their Jacobian in the
+    unconstrained z of the fitted ``params`` (dT = dtheta/dz)."""
+    Jz = np.stack([J[p.name] for p in params], axis=-1) * dT[None, :]
+    if len(outputs) == 1:
+        y, Jz = np.append(y, np.nan), np.vstack([Jz, np.full_like(Jz, np.nan)])
+    return y, Jz
+
+
 def fit(model: SplashModel, data: Measurements, names: Sequence[str], *, start: Mapping | None = None,
         bounds: Mapping | None = None, iterations: int = 20, method: str = "gauss-newton",
         learning_rate: float = 0.05, holdout: Sequence[int] = (), tol: float = 1e-6,
-        progress: bool = True) -> FitResult:
+        progress: bool = True, rows: str = "sequential") -> FitResult:
     """Fit ``names`` to ``data`` (module docstring); rows in ``holdout`` are left out of the
     fit and their prediction error is reported.
 
@@ -424,7 +455,13 @@ def fit(model: SplashModel, data: Measurements, names: Sequence[str], *, start: 
         iterations: optimiser steps at most; stops earlier when the relative decrease of
             the loss over an accepted step is below ``tol``.
         method: "gauss-newton" or "adam".
+        rows: "sequential" (default): one compiled row function run row after row;
+            "vmap": all rows in one vmapped simulation (:func:`rows_jacobian`). On this
+            project's 2-core CPU both take the same time (docs/calibration.md), and the
+            batch holds every row's checkpoints at once; it is meant for an accelerator.
     """
+    if rows not in ROWS:
+        raise ValueError(f"rows must be one of {', '.join(ROWS)}; got {rows!r}")
     params = parameters(names, bounds)
     if method not in ("gauss-newton", "adam"):
         raise ValueError(f"method must be 'gauss-newton' or 'adam'; got {method!r}")
@@ -451,23 +488,28 @@ def fit(model: SplashModel, data: Measurements, names: Sequence[str], *, start: 
         th = {**theta_start, **{p.name: float(p.forward(z[i])) for i, p in enumerate(params)}}
         dT = np.asarray([float(jax.grad(p.forward)(z[i])) for i, p in enumerate(params)])
         ys, Js = [], []
-        for k in range(data.n):
+        for k in range(data.n if rows == "sequential" else 1):
             for attempt in range(3):
-                y, J, status = row_jacobian(model, th, data.intensity[k], outputs)
+                if rows == "sequential":
+                    batch = [(k, *row_jacobian(model, th, data.intensity[k], outputs))]
+                else:
+                    yb, Jb, sb = rows_jacobian(model, th, data.intensity, outputs)
+                    batch = [(i, yb[i], {n: Jb[n][i] for n in Jb}, jax.tree.map(lambda a, i=i: a[i], sb))
+                             for i in range(data.n)]
                 try:
-                    adjoint.check(status, "calibration run")
+                    for i, _, _, status in batch:
+                        adjoint.check(status, f"calibration run (row {i})")
                     break
                 except adjoint.CapacityError:
                     if attempt == 2:
                         raise
                     model.make_plan(th, data.intensity, step_margin=2.0 + attempt,
                                     pair_margin=2.0 + attempt, capacity_multiplier=2.5 + attempt)
-            evals["n"] += 1
-            Jz = np.stack([J[p.name] for p in params], axis=-1) * dT[None, :]
-            if len(outputs) == 1:
-                y, Jz = np.append(y, np.nan), np.vstack([Jz, np.full_like(Jz, np.nan)])
-            ys.append(y)
-            Js.append(Jz)
+            for _, y, J, _ in batch:
+                ys_k, Jz = _row_in_z(y, J, params, dT, outputs)
+                ys.append(ys_k)
+                Js.append(Jz)
+        evals["n"] += data.n
         return ys, Js
 
     opt = gauss_newton() if method == "gauss-newton" else optax.adam(learning_rate)

@@ -81,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--iterations", type=int, default=20, help="optimiser steps at most (default 20)")
     p.add_argument("--method", default="gauss-newton", choices=("gauss-newton", "adam"))
     p.add_argument("--learning-rate", type=float, default=0.05, help="adam's step (default 0.05)")
+    p.add_argument("--rows", default="sequential", choices=("sequential", "vmap"),
+                   help="run the rows one after another (default; as fast on a CPU, less memory) "
+                   "or as one vmapped batch (for an accelerator)")
     p.add_argument("--output-dir", default="runs/calibrate", metavar="DIR",
                    help="where the outputs go (default: runs/calibrate)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -245,7 +248,7 @@ def _cmd_calibrate(args) -> int:
     model = calibrate.SplashModel(scene_nd.load_case(path, args.overrides))
     res = calibrate.fit(model, data, names, start=start, bounds=bounds, iterations=args.iterations,
                         method=args.method, learning_rate=args.learning_rate, holdout=holdout,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, rows=args.rows)
     summ = calibrate.write_outputs(res, args.output_dir)
     for k in res.names:
         s = res.sigma[k]

@@ -210,10 +210,20 @@ def _jet(cfg) -> bool:
 
 
 def load_case(path, overrides=(), settings: Mapping[str, Any] | None = None) -> dict:
-    """Load a scene file (with ``extends``), apply overrides and settings, resolve."""
+    """Load a scene file (with ``extends``), apply overrides and settings, resolve.
+
+    A relative ``beam.table`` is a path from the working directory; where no such file is
+    there, it is the path from the scene file's folder (a scene and its table kept side by
+    side run from anywhere)."""
     cfg = load_config(path, overrides)
     for key, value in (settings or {}).items():
         set_by_dotted(cfg, key, value)
+    beam = cfg.get("beam")
+    table = beam.get("table") if isinstance(beam, Mapping) else None
+    if isinstance(table, str) and not Path(table).expanduser().exists():
+        beside = Path(path).parent / table
+        if beside.is_file():
+            cfg["beam"]["table"] = str(beside)
     return resolve(cfg)
 
 

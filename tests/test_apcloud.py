@@ -6,7 +6,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from lpjax import gfd
 from lpjax.apcloud import cloud, deposit, laplacian, pic, poisson, problems, tree, vlasov
 from lpjax.apcloud.verify import _order
 

@@ -80,6 +80,25 @@ def test_fit_recovers_the_coefficient_within_its_uncertainty(model):
     assert res.chi2 < 12.0  # chi^2 with 2 degrees of freedom: p = 0.0025 beyond 12
 
 
+def test_vmapped_rows_equal_the_rows_one_by_one(model):
+    """fit(rows="vmap"): every row in one vmapped simulation (each with its own CFL steps)
+    gives each row's prediction and its Jacobian in all four coefficients as the row run
+    alone does, with a status per row. The two sum in different orders: measured, they agree
+    to 1e-12 relative in v and to 2e-8 in its weakest sensitivity (d v / d n, whose effect
+    is 4e-5 of v); a wrong pullback is off by orders of magnitude."""
+    y, J, status = calibrate.rows_jacobian(model, TRUE, INTENSITY)
+    assert y.shape == (3, 1) and np.all(np.asarray(status.code) == adjoint.OK)
+    for k, I in enumerate(INTENSITY):
+        y1, J1, s1 = calibrate.row_jacobian(model, TRUE, I)
+        assert int(status.steps[k]) == int(s1.steps)
+        assert abs(y[k, 0] - y1[0]) <= 1e-10 * abs(y1[0])
+        for name in calibrate.PARAMETERS:
+            assert abs(J[name][k, 0] - J1[name][0]) <= 1e-6 * abs(J1[name][0]), (k, name)
+    with pytest.raises(ValueError, match="rows must be one of"):
+        calibrate.fit(model, calibrate.Measurements(INTENSITY, np.full(3, 0.1), np.full(3, 0.01)),
+                      ["gruneisen"], rows="pmap", progress=False)
+
+
 def test_a_degenerate_pair_is_reported_not_given_a_false_uncertainty(model):
     """Where the bed responds acoustically, v ~ Gamma_G q / (rho0 c0): the data fix only
     gruneisen / c0. The Gauss-Newton matrix of (gruneisen, c0) is then (near) singular and

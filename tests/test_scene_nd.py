@@ -26,6 +26,25 @@ def test_shipped_scenes_load_validate_and_build(name):
     assert np.all(np.asarray(p.state.P) > 0)
 
 
+def test_relative_beam_table_is_found_beside_the_scene(tmp_path, monkeypatch):
+    """A scene file and its table side by side: the relative path works from any working
+    directory (the file's folder is the fallback), and the table's E_p is used."""
+    (sx, sy, cx, cy, E_p, length), step, xr, yr = TABULATED["powder-trough.yaml"]
+    scene_dir = tmp_path / "study"
+    scene_dir.mkdir()
+    _gaussian_table(scene_dir / "fluka.csv", sx, sy, cx, cy, E_p, length, step, xr, yr)
+    (scene_dir / "scene.yaml").write_text(
+        f"extends: {CONFIG_DIR / 'powder-trough.yaml'}\nbeam:\n  table: fluka.csv\n  energy_per_proton: null\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    cfg = scene_nd.load_case(scene_dir / "scene.yaml")
+    assert cfg["beam"]["table"] == str(scene_dir / "fluka.csv")
+    assert abs(scene_nd.build_problem(cfg).meta["energy_per_proton"] / E_p - 1) < 1e-3
+    with pytest.raises(ConfigError, match="beam.table: .*no such file"):  # nowhere: the error names it
+        scene_nd.build_problem(scene_nd.load_case(scene_dir / "scene.yaml", ["beam.table=missing.csv"]))
+
+
 @pytest.mark.parametrize("override, match", [
     ("scene.colour=red", "unknown config key 'scene.colour'"),
     ("beam.sigma=0", "beam.sigma must be > 0"),
