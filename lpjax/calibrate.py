@@ -335,12 +335,17 @@ def _row_jacobian(theta, arrays, plan, rho0, intensity, outputs):
 def row_jacobian(model: "SplashModel", theta: Mapping, intensity: float, outputs=(0,)):
     """Host wrapper of the shared compiled function: (y, dy/dtheta as a dict per
     coefficient, Status) at coefficients ``theta`` (missing ones: the scene's)."""
+    y, J, status = _row_jacobian(*_row_inputs(model, theta, intensity), tuple(outputs))
+    return np.asarray(y), {k: np.asarray(J[:, i]) for i, k in enumerate(PARAMETERS)}, status
+
+
+def _row_inputs(model: "SplashModel", theta: Mapping, intensity):
+    """The compiled row functions' arguments: all four coefficients (missing ones: the
+    scene's) as one vector, the arrays, the plan, rho0 and the intensity (or intensities)."""
     th = {**model.theta0, **{k: float(v) for k, v in theta.items()}}
     dt = model.arrays.x.dtype
-    y, J, status = _row_jacobian(jnp.asarray([th[k] for k in PARAMETERS], dt), model.arrays, model.plan,
-                                 float(model.cfg["material"]["rho0"]), jnp.asarray(intensity, dt),
-                                 tuple(outputs))
-    return np.asarray(y), {k: np.asarray(J[:, i]) for i, k in enumerate(PARAMETERS)}, status
+    return (jnp.asarray([th[k] for k in PARAMETERS], dt), model.arrays, model.plan,
+            float(model.cfg["material"]["rho0"]), jnp.asarray(intensity, dt))
 
 
 # ----------------------------------------------------------------------------- fit
@@ -423,11 +428,7 @@ def _rows_jacobian(theta, arrays, plan, rho0, intensities, outputs):
 def rows_jacobian(model: "SplashModel", theta: Mapping, intensities, outputs=(0,)):
     """Host wrapper of the vmapped rows: (y (R, n_out), dy/dtheta as a dict of (R, n_out)
     per coefficient, the batched Status)."""
-    th = {**model.theta0, **{k: float(v) for k, v in theta.items()}}
-    dt = model.arrays.x.dtype
-    y, J, status = _rows_jacobian(jnp.asarray([th[k] for k in PARAMETERS], dt), model.arrays, model.plan,
-                                  float(model.cfg["material"]["rho0"]), jnp.asarray(intensities, dt),
-                                  tuple(outputs))
+    y, J, status = _rows_jacobian(*_row_inputs(model, theta, intensities), tuple(outputs))
     return np.asarray(y), {k: np.asarray(J[:, :, i]) for i, k in enumerate(PARAMETERS)}, status
 
 
@@ -488,14 +489,14 @@ def fit(model: SplashModel, data: Measurements, names: Sequence[str], *, start: 
         th = {**theta_start, **{p.name: float(p.forward(z[i])) for i, p in enumerate(params)}}
         dT = np.asarray([float(jax.grad(p.forward)(z[i])) for i, p in enumerate(params)])
         ys, Js = [], []
-        for k in range(data.n if rows == "sequential" else 1):
+        for group in ([[k] for k in range(data.n)] if rows == "sequential" else [list(range(data.n))]):
             for attempt in range(3):
                 if rows == "sequential":
-                    batch = [(k, *row_jacobian(model, th, data.intensity[k], outputs))]
+                    batch = [(group[0], *row_jacobian(model, th, data.intensity[group[0]], outputs))]
                 else:
-                    yb, Jb, sb = rows_jacobian(model, th, data.intensity, outputs)
-                    batch = [(i, yb[i], {n: Jb[n][i] for n in Jb}, jax.tree.map(lambda a, i=i: a[i], sb))
-                             for i in range(data.n)]
+                    yb, Jb, sb = rows_jacobian(model, th, data.intensity[group], outputs)
+                    batch = [(i, yb[n], {k: Jb[k][n] for k in Jb}, jax.tree.map(lambda a, n=n: a[n], sb))
+                             for n, i in enumerate(group)]
                 try:
                     for i, _, _, status in batch:
                         adjoint.check(status, f"calibration run (row {i})")

@@ -94,6 +94,12 @@ def test_vmapped_rows_equal_the_rows_one_by_one(model):
         assert abs(y[k, 0] - y1[0]) <= 1e-10 * abs(y1[0])
         for name in calibrate.PARAMETERS:
             assert abs(J[name][k, 0] - J1[name][0]) <= 1e-6 * abs(J1[name][0]), (k, name)
+    # and a fit over the batch takes the steps the fit row by row takes
+    data = calibrate.Measurements(INTENSITY, y[:, 0] * np.array([1.05, 0.97, 1.02]), 0.02 * y[:, 0])
+    fits = [calibrate.fit(model, data, ["gruneisen"], iterations=2, progress=False, rows=r)
+            for r in ("sequential", "vmap")]
+    assert abs(fits[1].theta["gruneisen"] / fits[0].theta["gruneisen"] - 1) < 1e-9
+    assert fits[0].theta["gruneisen"] != TRUE["gruneisen"]  # it moved
     with pytest.raises(ValueError, match="rows must be one of"):
         calibrate.fit(model, calibrate.Measurements(INTENSITY, np.full(3, 0.1), np.full(3, 0.01)),
                       ["gruneisen"], rows="pmap", progress=False)

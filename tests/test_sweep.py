@@ -334,9 +334,9 @@ def test_traced_axes_step_equals_the_static_sweeps():
     import jax
 
     from lpjax.pairs import STEP_SLACK
-    from lpjax.scene_nd import build_problem, load_case, resolve
+    from lpjax.scene_nd import build_problem, load_case
 
-    prob = build_problem(resolve(load_case("configs/powder-trough.yaml", ["scene.n=8"])))
+    prob = build_problem(load_case("configs/powder-trough.yaml", ["scene.n=8"]))
     gravity = solver_nd._gravity(prob.gravity, 2)
     st, eos = prob.state, prob.eos
     nset, K = solver_nd._allocate(st, prob.box)
