@@ -2,9 +2,12 @@
 intensity, at the quick and finer resolutions (docs/applications.md).
 
     python experiments/jet_study.py        # writes experiments/results/jet_study.json and .png
+    python experiments/jet_study.py --convergence [--ns 16 32 48 64 96]
+        # 1e13 protons only, against resolution: experiments/results/jet_convergence.json
 """
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -30,8 +33,24 @@ def one(n, protons, t_end=4e-5):
             "energy_rel_drift": res.conservation["energy_rel_drift"]}
 
 
+def convergence(ns):
+    """v_x, v_y at 1e13 protons and 40 us against particles across the diameter."""
+    rows = []
+    for n in ns:
+        rows.append(one(n, 1e13))
+        print(json.dumps(rows[-1]), flush=True)
+    OUT.mkdir(exist_ok=True)
+    (OUT / "jet_convergence.json").write_text(json.dumps(rows, indent=1))
+
+
 def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--convergence", action="store_true", help="1e13 protons against resolution only")
+    ap.add_argument("--ns", type=int, nargs="+", default=[16, 32, 48, 64, 96])
+    args = ap.parse_args()
     lpjax.set_precision("float64")
+    if args.convergence:
+        return convergence(args.ns)
     rows = []
     for n in (16, 32):
         for p in INTENSITIES:

@@ -253,6 +253,16 @@ class UniformLongitudinal(eqx.Module):
         """Integral of the shape scaled to a peak of 1: the length itself."""
         return self.length
 
+    @property
+    def support(self):
+        """(first, last) z of the profile (m)."""
+        return float(self.z0), float(self.z0 + self.length)
+
+    @property
+    def peak(self):
+        """Where a 2D section lies by default: the middle of the length (m)."""
+        return float(self.z0 + 0.5 * self.length)
+
     def __call__(self, z):
         z = jnp.asarray(z)
         inside = (z >= self.z0) & (z < self.z0 + self.length)
@@ -294,6 +304,16 @@ class TableLongitudinal(eqx.Module):
     def effective_length(self):
         """Integral of the shape scaled to a peak of 1 (m)."""
         return jnp.trapezoid(self.values, self.z) / jnp.max(self.values)
+
+    @property
+    def support(self):
+        """(first, last) tabulated z (m)."""
+        return float(self.z[0]), float(self.z[-1])
+
+    @property
+    def peak(self):
+        """Where a 2D section lies by default: the first z of the largest value (m)."""
+        return float(self.z[int(np.argmax(np.asarray(self.values)))])
 
     def __call__(self, z):
         return _linear(self.z, self.values, z) / jnp.trapezoid(self.values, self.z)
@@ -398,15 +418,24 @@ class PressureSource(eqx.Module):
 
 
 def section_pressure_rise(transverse, longitudinal, protons_per_pulse, energy_per_proton, gruneisen, x,
-                          target: str):
-    """(BeamDeposition, dP) of a 2D scene's pulse at the particles ``x`` (N, 2), z = 0:
-    dP = Gamma_G q (:class:`PressureSource`), the deposition from :func:`deposition_of`.
-    A pulse that carries energy but deposits none at the particles is refused, as a table
-    in other coordinates or units than the scene's would."""
+                          target: str, section_z=None):
+    """(BeamDeposition, dP) of a 2D scene's pulse at the particles ``x`` (N, 2) of the
+    section that lies at ``section_z`` along the beam (m; None: the longitudinal profile's
+    :attr:`peak`, the middle of a uniform length): dP = Gamma_G q(x, y, section_z)
+    (:class:`PressureSource`), the deposition from :func:`deposition_of`. A section outside
+    the longitudinal profile is refused, and so is a pulse that carries energy but deposits
+    none at the particles, as a table in other coordinates or units than the scene's would."""
+    z = longitudinal.peak if section_z is None else float(section_z)
+    lo, hi = longitudinal.support
+    if not lo <= z <= hi:
+        raise ValueError(f"beam: section_z = {z:g} m lies outside the longitudinal profile, which spans "
+                         f"z from {lo:g} to {hi:g} m")
     deposition = deposition_of(transverse, longitudinal, protons_per_pulse, energy_per_proton)
-    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], 0.0))
+    dP = np.asarray(PressureSource(deposition, gruneisen).pressure_rise(x[:, 0], x[:, 1], z))
     if float(deposition.total_energy) > 0 and not np.any(dP > 0):
         lo, hi = np.round(np.min(x, 0), 6).tolist(), np.round(np.max(x, 0), 6).tolist()
+        if float(longitudinal(z)) == 0.0:
+            raise ValueError(f"beam: the longitudinal profile is zero at section_z = {z:g} m")
         raise ValueError(f"beam: the transverse profile deposits nothing in {target} (particles span x, y "
                          f"from {lo} to {hi} m); a table's x, y are the scene's coordinates in its length unit")
     return deposition, dP

@@ -214,7 +214,8 @@ TROUGH_LENGTH = 0.04  # m: the powder trough's length along the beam (the semina
 
 def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_pulse=3e11,
                   energy_per_proton=1e-12, gruneisen=1.7, g=9.81, amplitude=0.0, wavelength=None,
-                  seed=None, eos=None, transverse=None, pulse_length=0.0, precision="float64"):
+                  seed=None, eos=None, transverse=None, longitudinal=None, section_z=None, pulse_length=0.0,
+                  precision="float64"):
     """Tungsten powder in a trough hit by a proton pulse: the 2D cross-section (SI units).
 
     The trough is ``width`` wide (walls at x = +-width/2 and a floor at y = 0, open top);
@@ -230,8 +231,12 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     trough's middle, y from its floor, m), such as a FLUKA table
     (lpjax.beam.TableProfile.from_csv). With ``energy_per_proton=None`` the energy comes
     from the table's absolute values (lpjax.beam.BeamDeposition.from_table); a number
-    makes the table a shape only. ``pulse_length`` > 0 delivers the rise over that many
-    seconds (solver_nd.Pulse) instead of at t = 0.
+    makes the table a shape only. ``longitudinal`` replaces the uniform profile over the
+    trough's 4 cm (lpjax.beam.TableLongitudinal.from_csv); the section lies at
+    ``section_z`` along the beam (m from the profile's origin; None: the middle of the
+    uniform length, or the table's peak), where the deposit is N_p E_p T(x, y) L(section_z).
+    ``pulse_length`` > 0 delivers the rise over that many seconds (solver_nd.Pulse)
+    instead of at t = 0.
 
     The trough size, sigma, intensity and energy per proton are assumptions (the
     seminar gives no cross-section; docs/method_nd.md), the defaults chosen to give splash
@@ -265,8 +270,9 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     rho0 = float(eos.rho0)
     P = rho0 * g * (top - x[:, 1])
     profile = GaussianProfile(sigma, sigma, 0.0, 0.5 * depth) if transverse is None else transverse
-    deposition, dP = section_pressure_rise(profile, UniformLongitudinal(TROUGH_LENGTH), protons_per_pulse,
-                                           energy_per_proton, gruneisen, x, "the bed")
+    along = UniformLongitudinal(TROUGH_LENGTH) if longitudinal is None else longitudinal
+    deposition, dP = section_pressure_rise(profile, along, protons_per_pulse, energy_per_proton, gruneisen, x,
+                                           "the bed", section_z)
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), P + (0.0 if pulse_length else dP), h * h,
                     precision, eos)
     walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, depth), sides=["x-", "x+", "y-"])
@@ -274,6 +280,7 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
                      pulse=Pulse(dP, float(pulse_length)) if pulse_length else None,
                      meta={"depth": depth, "width": width, "peak_dP": float(dP.max()), "g": g,
                            "energy_per_proton": float(deposition.energy_per_proton),
+                           "section_z": along.peak if section_z is None else float(section_z),
                            "surface_height": top})
 
 
@@ -300,7 +307,8 @@ def two_material_strip(n=50, *, rows=6, left=(1000.0, 0.0, 1e9), right=(50.0, 0.
 
 def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y0=0.0,
                 protons_per_pulse=1e13, energy_per_proton=1e-10, length=0.3, gruneisen=2.7,
-                eos=None, transverse=None, pulse_length=0.0, precision="float64"):
+                eos=None, transverse=None, longitudinal=None, section_z=None, pulse_length=0.0,
+                precision="float64"):
     """A mercury jet hit by a proton pulse: its 2D cross-section (SI units).
 
     The jet (diameter 2 ``radius``, 1 cm as MERIT's) is a disk of mercury
@@ -315,7 +323,8 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
     seminar's ~110 and ~40 m/s for the muon collider's elliptical beam).
 
     ``transverse`` replaces the Gaussian (a table in the section's coordinates, m; see
-    :func:`powder_trough` for ``energy_per_proton=None`` and ``pulse_length``).
+    :func:`powder_trough` for ``energy_per_proton=None``, ``longitudinal``, ``section_z``
+    and ``pulse_length``; the uniform profile is over ``length``).
 
     ``n`` particles across the diameter. Defaults: assumptions, docs/applications.md
     (Gamma_G = beta c^2 / c_p = 1.81e-4 * 1450^2 / 139.5 = 2.7 from mercury's
@@ -332,8 +341,9 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
     x, h = lattice((n, n), (-radius, -radius), (radius, radius))
     x = x[np.linalg.norm(x, axis=1) <= radius]
     profile = GaussianProfile(sigma_x, sigma_y, x0, y0) if transverse is None else transverse
-    deposition, dP = section_pressure_rise(profile, UniformLongitudinal(length), protons_per_pulse,
-                                           energy_per_proton, gruneisen, x, "the jet")
+    along = UniformLongitudinal(length) if longitudinal is None else longitudinal
+    deposition, dP = section_pressure_rise(profile, along, protons_per_pulse, energy_per_proton, gruneisen, x,
+                                           "the jet", section_z)
     rho0 = float(eos.rho0)
     st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), 0.0 * dP if pulse_length else dP, h.prod(),
                     precision, eos)
@@ -341,4 +351,5 @@ def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y
                      pulse=Pulse(dP, float(pulse_length)) if pulse_length else None,
                      meta={"radius": radius, "peak_dP": float(dP.max()),
                            "energy_per_proton": float(deposition.energy_per_proton),
+                           "section_z": along.peak if section_z is None else float(section_z),
                            "peak_deposition_J_per_g": float(dP.max() / gruneisen / rho0 / 1e3)})

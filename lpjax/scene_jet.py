@@ -7,7 +7,8 @@ A scene file (``scene.kind: mercury-jet``, configs/mercury-jet.yaml)::
     beam:       sigma_x, sigma_y, x0, y0 (a Gaussian) or table (a CSV deposition in the
                 section's coordinates, as lpjax.scene_nd's), protons_per_pulse,
                 energy_per_proton (null: from the table), length, gruneisen, pulse_length
-                (s; 0: instantaneous)
+                (s; 0: instantaneous), longitudinal_table and section_z (as
+                lpjax.scene_nd's; the uniform profile is over length)
     numerics:   order, cfl, limiter, precision, chunk, closure
     output:     dir, name, snapshots, plot, progress
 
@@ -34,7 +35,7 @@ import numpy as np
 from .config import Choice, ConfigError, Required, validate
 from .scene1d import _count, _number
 from .scene_nd import SCHEMA as SCHEMA_ND
-from .scene_nd import TABLE_KEYS, beam_table, check_beam_source, check_numerics_and_output
+from .scene_nd import TABLE_KEYS, beam_longitudinal, beam_table, check_beam_source, check_numerics_and_output
 
 DEFAULT_ENERGY_PER_PROTON = 1.0e-10  # J in the jet per proton over the beam length, when no table gives it
 
@@ -123,6 +124,7 @@ def build_problem(cfg: Mapping):
         s["n"], radius=s["radius"], sigma_x=b["sigma_x"], sigma_y=b["sigma_y"], x0=b["x0"], y0=b["y0"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
         length=b["length"], gruneisen=b["gruneisen"], eos=eos, transverse=beam_table(b),
+        longitudinal=beam_longitudinal(b, b["length"]), section_z=b["section_z"],
         pulse_length=b["pulse_length"], precision=prec)
     prob.name = s["name"]
     return prob

@@ -13,9 +13,13 @@ scene declares::
     beam:       the pulse (lpjax.beam): sigma (a Gaussian) or table (a CSV of x, y,
                 energy_density on a full grid, in the scene's coordinates: x from the
                 trough's middle, y from its floor; table_energy_unit, table_length_unit;
-                a relative path is taken from the working directory), protons_per_pulse,
-                energy_per_proton (null: from the table's absolute values), gruneisen,
-                pulse_length (s; 0: instantaneous)
+                a relative path is taken from the working directory, else from the
+                scene file's folder), protons_per_pulse, energy_per_proton (null: from
+                the table's absolute values), gruneisen, pulse_length (s; 0:
+                instantaneous); longitudinal_table (a CSV of z, energy_density, relative
+                weights, instead of the uniform profile over the trough's 4 cm;
+                longitudinal_length_unit) and section_z (m along the beam where the
+                section lies; default the middle of the uniform length, or the table's peak)
     gravity:    g (m/s^2); 0 builds a step without a gravity term
     numerics:   order, cfl, limiter, precision, chunk, closure
     output:     dir, name, snapshots, plot, progress
@@ -54,6 +58,9 @@ TABLE_KEYS = {  # a deposition table instead of the Gaussian, and the pulse leng
     "table_energy_unit": Choice("GeV/cm^3", "J/m^3"),
     "table_length_unit": Choice("cm", "mm", "m"),
     "pulse_length": 0.0,  # s; 0: instantaneous (the rise is in the initial pressure)
+    "longitudinal_table": None,  # CSV z, energy_density (relative weights) instead of the uniform profile
+    "longitudinal_length_unit": Choice("cm", "mm", "m"),
+    "section_z": None,  # m along the beam where the 2D section lies; default: the profile's peak
 }
 
 SCHEMA = {
@@ -164,12 +171,16 @@ def resolve(cfg: Mapping) -> dict:
 
 
 def check_beam_source(raw: Mapping, b: dict, default: float) -> None:
-    """The beam keys every 2D scene shares, in a resolved beam section ``b``: table (a
-    path), pulse_length (>= 0 s) and energy_per_proton. Left out (None), the energy comes
+    """The beam keys every 2D scene shares, in a resolved beam section ``b``: table and
+    longitudinal_table (paths), section_z (a number or None), pulse_length (>= 0 s) and
+    energy_per_proton. Left out (None), the energy comes
     from the table's absolute values, or is ``default`` without a table; written null
     without a table it is refused. Idempotent."""
-    if b["table"] is not None and not isinstance(b["table"], str):
-        raise ConfigError(f"beam.table must be the path of a CSV file; got {b['table']!r}")
+    for key in ("table", "longitudinal_table"):
+        if b[key] is not None and not isinstance(b[key], str):
+            raise ConfigError(f"beam.{key} must be the path of a CSV file; got {b[key]!r}")
+    if b["section_z"] is not None:
+        _number("beam.section_z", b["section_z"])
     if not _number("beam.pulse_length", b["pulse_length"]) >= 0:
         raise ConfigError(f"beam.pulse_length must be >= 0 s (0: instantaneous); got {b['pulse_length']!r}")
     if b["energy_per_proton"] is None:
@@ -195,6 +206,19 @@ def beam_table(b: Mapping):
         raise ConfigError(f"beam.table: {exc}") from None
 
 
+def beam_longitudinal(b: Mapping, length: float):
+    """The longitudinal profile of a resolved beam section: the
+    :class:`~lpjax.beam.TableLongitudinal` of ``longitudinal_table``, or uniform over
+    ``length`` (m)."""
+    from .beam import TableLongitudinal, UniformLongitudinal
+    if b["longitudinal_table"] is None:
+        return UniformLongitudinal(length)
+    try:
+        return TableLongitudinal.from_csv(b["longitudinal_table"], length_unit=b["longitudinal_length_unit"])
+    except ValueError as exc:
+        raise ConfigError(f"beam.longitudinal_table: {exc}") from None
+
+
 def check_numerics_and_output(out: Mapping) -> None:
     """The numerics and output sections every 2D scene shares (``SCHEMA``'s)."""
     _check_numerics(out["numerics"])
@@ -212,18 +236,19 @@ def _jet(cfg) -> bool:
 def load_case(path, overrides=(), settings: Mapping[str, Any] | None = None) -> dict:
     """Load a scene file (with ``extends``), apply overrides and settings, resolve.
 
-    A relative ``beam.table`` is a path from the working directory; where no such file is
-    there, it is the path from the scene file's folder (a scene and its table kept side by
-    side run from anywhere)."""
+    A relative ``beam.table`` (or ``beam.longitudinal_table``) is a path from the working
+    directory; where no such file is there, it is the path from the scene file's folder (a
+    scene and its tables kept side by side run from anywhere)."""
     cfg = load_config(path, overrides)
     for key, value in (settings or {}).items():
         set_by_dotted(cfg, key, value)
     beam = cfg.get("beam")
-    table = beam.get("table") if isinstance(beam, Mapping) else None
-    if isinstance(table, str) and not Path(table).expanduser().exists():
-        beside = Path(path).parent / table
-        if beside.is_file():
-            cfg["beam"]["table"] = str(beside)
+    for key in ("table", "longitudinal_table"):
+        table = beam.get(key) if isinstance(beam, Mapping) else None
+        if isinstance(table, str) and not Path(table).expanduser().exists():
+            beside = Path(path).parent / table
+            if beside.is_file():
+                cfg["beam"][key] = str(beside)
     return resolve(cfg)
 
 
@@ -254,7 +279,8 @@ def build_problem(cfg: Mapping):
         s["n"], width=s["width"], depth=s["depth"], sigma=b["sigma"],
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
         gruneisen=b["gruneisen"], g=g, amplitude=s["amplitude"], wavelength=s["wavelength"],
-        seed=s["seed"], eos=eos, transverse=table, pulse_length=b["pulse_length"], precision=prec)
+        seed=s["seed"], eos=eos, transverse=table, longitudinal=beam_longitudinal(b, problems_nd.TROUGH_LENGTH),
+        section_z=b["section_z"], pulse_length=b["pulse_length"], precision=prec)
     if g == 0.0:
         prob.gravity = None  # the step is built without a gravity term
     prob.name = s["name"]

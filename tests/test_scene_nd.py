@@ -165,3 +165,58 @@ def test_beam_table_outside_the_bed_is_refused(tmp_path):
                           (7.8, 10.2), (-0.2, 1.2))  # centred 9 cm off the trough
     with pytest.raises(ValueError, match="deposits nothing in the bed"):
         scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [f"beam.table={csv}"]))
+
+
+def _triangle(path, length_cm):
+    """A longitudinal table (cm, relative weights): a triangle over [0, length] peaking in
+    the middle, whose normalised L is twice the uniform 1 / length at the peak and equal to
+    it at a quarter of the length."""
+    path.write_text(f"z,energy_density\n0,0\n{length_cm / 2},1\n{length_cm},0\n")
+    return path
+
+
+@pytest.mark.parametrize("name, length_cm", [("powder-trough.yaml", 4.0), ("mercury-jet.yaml", 30.0)])
+def test_longitudinal_table_scales_the_section_by_L_at_section_z(tmp_path, name, length_cm):
+    """q = N_p E_p T(x, y) L(section_z): with E_p a number, a triangle over the uniform
+    profile's length doubles every particle's pressure rise at its peak (the default
+    section) and leaves it unchanged at a quarter of the length; a section outside the
+    table is refused."""
+    tri = _triangle(tmp_path / "along.csv", length_cm)
+    load = lambda *o: scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / name, list(o)))  # noqa: E731
+    rise = lambda prob: np.asarray(prob.state.P) - np.asarray(unheated.state.P)  # noqa: E731
+    unheated = load("beam.protons_per_pulse=0")
+    base = rise(load())
+    peak = load(f"beam.longitudinal_table={tri}")
+    quarter = load(f"beam.longitudinal_table={tri}", f"beam.section_z={length_cm / 400}")
+    assert base.max() > 0
+    assert peak.meta["section_z"] == pytest.approx(length_cm / 200)
+    assert np.allclose(rise(peak), 2 * base, rtol=1e-12, atol=1e-12 * base.max())
+    assert np.allclose(rise(quarter), base, rtol=1e-12, atol=1e-12 * base.max())
+    with pytest.raises(ValueError, match=f"section_z = {1.25 * length_cm / 100:g} m lies outside"):
+        load(f"beam.longitudinal_table={tri}", f"beam.section_z={1.25 * length_cm / 100}")
+
+
+def test_absolute_table_is_the_deposit_where_the_longitudinal_profile_peaks(tmp_path):
+    """With E_p from an absolute transverse table (energy_per_proton null), the table is
+    the deposit where the longitudinal shape peaks: at the triangle's peak the rise equals
+    the uniform profile's, and E_p scales with the shape's effective length (a half)."""
+    (sx, sy, cx, cy, E_p, length), step, xr, yr = TABULATED["powder-trough.yaml"]
+    csv = _gaussian_table(tmp_path / "fluka.csv", sx, sy, cx, cy, E_p, length, step, xr, yr)
+    tri = _triangle(tmp_path / "along.csv", 4.0)
+    table = [f"beam.table={csv}", "beam.energy_per_proton=null"]
+    uni = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", table))
+    along = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml",
+                                                      table + [f"beam.longitudinal_table={tri}"]))
+    assert np.allclose(np.asarray(along.state.P), np.asarray(uni.state.P), rtol=1e-12)
+    assert along.meta["energy_per_proton"] == pytest.approx(0.5 * uni.meta["energy_per_proton"], rel=1e-12)
+
+
+@pytest.mark.parametrize("override, match", [
+    ("beam.longitudinal_table=/nonexistent/along.csv", "beam.longitudinal_table: .*no such file"),
+    ("beam.longitudinal_table=3", "beam.longitudinal_table must be the path of a CSV file"),
+    ("beam.section_z=near", "beam.section_z"),
+    ("beam.longitudinal_length_unit=inch", "beam.longitudinal_length_unit"),
+])
+def test_bad_longitudinal_beam_is_refused_naming_the_key(override, match):
+    with pytest.raises(ConfigError, match=match):
+        scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [override]))
