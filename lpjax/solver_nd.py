@@ -121,7 +121,10 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
     if box is not None:  # a periodic cell list needs three cells of cutoff (1 + skin) per side
         room = float(np.min(box)) / 3.0 * (1.0 - 1e-9)
         cutoff = min(cutoff, room / (1.0 + skin))
-    wide = np.flatnonzero(STEP_SLACK * r > cutoff / margin)
+    # Wide: the reach the cutoff does not cover. Compared as the same product the cutoff was
+    # taken from, so that particles at the largest radius are not wide by a rounding error
+    # (which once made every particle of a uniform lattice wide: B = N extra candidates).
+    wide = np.flatnonzero(reach > cutoff)
     B = 0 if wide.size == 0 else 1 << int(math.ceil(math.log2(max(wide.size, 8))))
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
                                wide=wide, wide_capacity=B)

@@ -79,6 +79,29 @@ def test_wide_particles_pairs_equal_all_pairs(periodic):
     assert long_pairs > 0  # the wide part was needed
 
 
+def test_allocation_lists_as_wide_only_the_radii_the_cutoff_leaves_out():
+    """solver_nd._allocate: a uniform lattice (all radii equal, the largest) has no wide
+    particle, with or without a periodic box; a hot cluster with 4.5 times the radii is
+    exactly the wide part, and the cutoff covers STEP_SLACK r of every other particle.
+    (A rounding error once made every particle at the largest radius wide, which made the
+    candidates N + B columns wide and a 2D step ten times slower.)"""
+    from lpjax.pairs import STEP_SLACK
+    for prob, box in ((problems_nd.powder_trough(10), None), (problems_nd.yee_vortex(24), "own")):
+        box = tuple(float(b) for b in prob.box) if box else None
+        nset, _ = solver_nd._allocate(prob.state, box)
+        assert nset.wide.shape == (0,) and not bool(jnp.any(nset.is_wide))
+    x, vol, r, box = _lattice_pairs(n=20, jitter=0.0)
+    centre = np.linalg.norm(np.asarray(x) - 0.5, axis=1) < 0.12
+    V = jnp.where(jnp.asarray(centre), 4.5 ** 2, 1.0) * vol
+    st = problems_nd.make_state(np.asarray(x), np.ones(len(V)), np.zeros_like(np.asarray(x)),
+                                np.ones(len(V)), np.asarray(V))  # Vol = the cell volume given
+    nset, _ = solver_nd._allocate(st, None)
+    wide = np.asarray(nset.wide)[np.asarray(nset.wide) < st.n]
+    assert sorted(wide.tolist()) == np.flatnonzero(centre).tolist()
+    r = np.asarray(search_radius(st.volume, 2))
+    assert STEP_SLACK * r[~centre].max() <= nset.cutoff
+
+
 def test_pair_overflow_is_counted_not_dropped():
     x, vol, r, box = _lattice_pairs(n=16)
     nset = neighbours.allocate(x, r * 1.25, box=box, periodic=True)
