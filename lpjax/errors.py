@@ -18,11 +18,14 @@ class NonFiniteStateError(LPError):
 
 
 class NonPhysicalStateError(LPError):
-    """The fallback ladder (order 2, 1, 0) could not keep a particle physical."""
+    """The fallback ladder (order 2, 1, 0) could not keep a particle physical; with
+    ``ladder=False`` (a scheme without one, the SPH baseline) a particle left the EOS's
+    physical range."""
 
-    def __init__(self, step: int, time: float, particle: int, detail: str):
+    def __init__(self, step: int, time: float, particle: int, detail: str, ladder: bool = True):
         self.step, self.time, self.particle, self.detail = step, time, particle, detail
+        after = ", even after falling back to order 0" if ladder else ""
         super().__init__(
             f"non-physical state ({detail}) at step {step}, t = {time:.6g}, particle "
-            f"{particle}, even after falling back to order 0; the run was stopped"
+            f"{particle}{after}; the run was stopped"
         )

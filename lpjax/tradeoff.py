@@ -9,8 +9,9 @@ run's final state (the two are bit-identical).
 Cases (:data:`CASES`): ``smooth-wave`` (1D simple wave, relative L2 of u against the
 characteristics solution), ``sod`` (1D, L1 density against :mod:`lpjax.riemann_exact`),
 ``gresho`` (2D, mean |v_phi - exact|), ``sedov`` (2D, relative shock-radius error against
-the self-similar R(t)), ``powder`` (the quick powder trough, LP only: SPH has no 2D walls;
-relative splash-velocity error against a finer LP run made in the same study).
+the self-similar R(t)), ``powder`` (the quick powder trough; relative splash-velocity
+error against a finer LP run made in the same study; SPH, with mirror walls, stops on it:
+docs/sph.md).
 
 Outputs (:func:`write_outputs`): ``CASE.json`` (every row), ``CASE.png`` (error against
 wall time, log-log, one marker per method, the Pareto front drawn) and ``CASE.md`` (for
@@ -382,13 +383,13 @@ def _powder_reference(case, quick):
 def _powder_quick():
     return [setting(m, n, cfl=0.4) for m in ("lp1", "lp2") for n in (8, 10, 12)] + [
         setting("lp2", 8, cfl=0.2), setting("lp2", 8, cfl=0.8),
-        setting("lp2", 8, cfl=0.4, precision="float32")]
+        setting("lp2", 8, cfl=0.4, precision="float32"), setting("sph", 10, cfl=0.3)]
 
 
 def _powder_full():
     return [setting(m, n, cfl=0.4) for m in ("lp1", "lp2") for n in (10, 14, 20, 28)] + [
         setting("lp2", 14, cfl=c) for c in (0.2, 0.8)] + [
-        setting("lp2", 14, cfl=0.4, precision="float32")]
+        setting("lp2", 14, cfl=0.4, precision="float32"), setting("sph", 14, cfl=0.3)]
 
 
 CASES = {
@@ -406,7 +407,7 @@ CASES = {
     "powder": Case("powder", 2, 1e-3, _powder_build, _powder_error,
                    "relative splash-velocity error against a finer LP run",
                    _powder_quick, _powder_full, 0.4,
-                   "quick powder trough (LP only: SPH has no 2D solid walls)",
+                   "quick powder trough (SPH with mirror walls stops on it, docs/sph.md)",
                    reference=_powder_reference, t_end_quick=2e-4),
 }
 

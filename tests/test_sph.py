@@ -15,7 +15,7 @@ import pytest
 from lpjax import neighbours
 from lpjax.errors import NonFiniteStateError
 from lpjax.problems import riemann_problem
-from lpjax.problems_nd import gas_in_box, lattice, make_state
+from lpjax.problems_nd import gas_in_box, lattice, make_state, wall_reflection
 from lpjax.riemann_exact import ExactRiemannSolver, Side
 from lpjax.solver_nd import ProblemND
 from lpjax.eos import PolytropicGas
@@ -158,6 +158,83 @@ def test_1d_window_and_mirror_images_equal_all_pairs():
     assert lists.window_1d(x_ext[:, 0], st.n, reach, 2)[1]
 
 
+def test_2d_wall_images_are_the_mirrors_and_equal_all_pairs():
+    """Solid walls (lists.wall_images): the closed unit box has four mirrors and four
+    corner images, each the reflection of every particle; the rhs from the cell list over
+    the extended set equals the one with every extended particle a candidate."""
+    p = gas_in_box(8)
+    imgs = lists.wall_images(p.walls)
+    assert len(imgs) == 8
+    xy = np.array([0.1, 0.3])
+    images = {tuple(np.round(np.asarray(a) * xy + np.asarray(b), 12)) for a, b in imgs}
+    assert images == {(-0.1, 0.3), (1.9, 0.3), (0.1, -0.3), (0.1, 1.7),
+                      (-0.1, -0.3), (-0.1, 1.7), (1.9, -0.3), (1.9, 1.7)}
+    st = p.state
+    k = sph.KERNELS["m4"]
+    dom = lists.Domain(2, imgs, None)
+    opt = Options(k, "symmetric", dom, st.n, k.eta)
+    rng = np.random.default_rng(3)
+    y = (st.x, st.u + 0.1 * jnp.asarray(rng.normal(size=st.u.shape)), p.eos.internal_energy(st.P, st.V))
+    h0 = sph.smoothing_length(st, k.eta)
+    x_ext, _ = lists.extend(st.x, st.x, dom)
+    ne = x_ext.shape[0]
+    nset = neighbours.allocate(x_ext, 1.2 * k.support * float(h0.max()))
+    neighbours.check(nset, x_ext)
+    every = jnp.broadcast_to(jnp.arange(ne)[None, :], (st.n, ne))
+    every = jnp.where(every == jnp.arange(st.n)[:, None], ne, every)
+    fast = _rhs_with(opt, y, _pad(nset.idx[:st.n], ne, ne), st.m, h0, p.eos)
+    slow = _rhs_with(opt, y, every, st.m, h0, p.eos)
+    for a, b in zip(fast, slow):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12 * float(jnp.max(jnp.abs(b))))
+
+
+def test_2d_walls_hold_gas_at_rest_and_reflect_a_shock():
+    """Gas at rest in a closed box stays at rest to round-off (the mirrors complete every
+    wall particle's neighbourhood; without walls the same gas expands at order c). Gas at
+    u = -1 against the wall x = 0 (problems_nd.wall_reflection, 40 per unit length,
+    t = 0.15): the reflected shock's density plateau is within 2% of the exact 1.576
+    (measured -0.4%), the gas at the wall is stopped (1.6e-4), the shock is within 1.5
+    spacings of the exact one (0.4) and the mirror walls do no work (energy to 1e-4, the
+    integrator's error: 4e-6)."""
+    box = gas_in_box(12)
+    r = sph.run(box, 0.1)
+    assert float(jnp.max(jnp.abs(r.state.u))) < 1e-12
+    free = sph.run(ProblemND(box.state, box.eos, None, "free", surfaces=True), 0.1)
+    assert float(jnp.max(jnp.abs(free.state.u))) > 0.1
+    n, t = 40, 0.15
+    res = sph.run(wall_reflection(n), t)
+    ex = ExactRiemannSolver(Side(1.0, 1.0, 3.0), Side(1.0, -1.0, 3.0), 1.4)
+    x = np.asarray(res.state.x[:, 0])
+    rho, ux = 1.0 / np.asarray(res.state.V), np.asarray(res.state.u[:, 0])
+    rho_star = float(ex.solution(np.array([1e-3]), t, 0.0)[0][0])
+    xe = np.linspace(0.0, 0.45, 4001)
+    x_shock = float(xe[np.argmax(ex.solution(xe, t, 0.0)[0] < 0.5 * (1.0 + rho_star))])
+    star = (x > 0.05) & (x < x_shock - 0.05)
+    assert abs(np.median(rho[star]) / rho_star - 1) < 0.02
+    assert np.max(np.abs(ux[x < 1.0 / n])) < 0.01
+    rows = (x > 0.0) & (x < 0.45)
+    order = np.argsort(x[rows])
+    xs, rs = x[rows][order], rho[rows][order]
+    assert abs(xs[np.argmax(rs < 0.5 * (1.0 + rho_star))] - x_shock) < 1.5 / n
+    assert abs(res.conservation["energy_rel_change"]) < 1e-4
+
+
+def test_powder_trough_stops_with_a_diagnostic_not_nans():
+    """Where standard SPH breaks: on the quick powder trough (walls, gravity, a free
+    surface) the summation density of the surface row is 25% low, the surface expands and
+    a surface particle's internal energy falls below the powder EOS's floor within the
+    first 60 us. The run stops naming the step, time and particle (no LP ladder wording),
+    never returning NaNs."""
+    from lpjax.errors import NonPhysicalStateError
+    from lpjax.problems_nd import powder_trough
+    p = powder_trough(10)
+    with pytest.raises(NonPhysicalStateError, match=r"P below the EOS floor \(e < 0\)\) at step \d+, t = ") as exc:
+        sph.run(p, 2e-4)
+    assert "order 0" not in str(exc.value)
+    assert float(p.state.x[exc.value.particle, 1]) > 0.009  # a particle of the surface row
+    assert exc.value.time < 1e-4
+
+
 @pytest.mark.parametrize("momentum", sph.MOMENTUM_FORMS)
 def test_semi_discrete_conservation_of_the_momentum_forms(momentum):
     """sum_i m_i dv_i/dt = 0 and sum_i m_i (v_i . dv_i/dt + de_i/dt) = 0 to round-off for the
@@ -256,8 +333,9 @@ def test_bad_input_is_named(kw, match):
 def test_bad_scenes_and_smoothing_lengths_are_named():
     with pytest.raises(ValueError, match="right boundary 'outflow' is not implemented"):
         sph.run(riemann_problem(*SOD, n=16, boundary=("wall", "outflow")), 0.1)
-    with pytest.raises(ValueError, match="solid walls in 2D/3D are not implemented"):
-        sph.run(gas_in_box(8), 0.1)
+    walled = gas_in_box(8)
+    with pytest.raises(ValueError, match="solid walls in a periodic box are not implemented"):
+        sph.run(ProblemND(walled.state, walled.eos, (1.0, 1.0), "walls-and-box", walls=walled.walls), 0.1)
     st = riemann_problem(*SOD, n=16).state
     with pytest.raises(ValueError, match="smoothing length h must be finite and > 0"):
         sph.density_of(st, "m4", h=0.0)

@@ -93,15 +93,13 @@ def test_every_case_has_quick_settings():
         q, f = case.quick(), case.full()
         assert q and f and len(f) >= len(q), name
         assert {s["solver"] for s in q} >= {"lp1", "lp2"}, name
-        if name != "powder":
-            assert any(s["solver"] == "sph" for s in q), name
+        assert any(s["solver"] == "sph" for s in q), name
 
 
 def test_failed_setting_is_recorded_not_raised():
-    # SPH has no 2D solid walls: the powder trough with SPH is refused, and the row says so
-    row = tradeoff.run_setting("powder", tradeoff.setting("sph", 4, cfl=0.3), quick=True,
-                               context={"reference": {"splash_velocity": 1.0}})
-    assert row["status"].startswith("failed: ValueError") and np.isnan(row["error"])
+    # a CFL above 1 is refused: the row says so, and the study goes on
+    row = tradeoff.run_setting("smooth-wave", tradeoff.setting("lp2", 16, cfl=1.5), quick=True)
+    assert row["status"].startswith("failed: ValueError") and "CFL" in row["status"] and np.isnan(row["error"])
 
 
 def test_smoke_study_two_settings(tmp_path):

@@ -18,6 +18,15 @@ Images (1D): a wall at x_w mirrors every particle, x' = 2 x_w - x, u' = -u (the 
 mirror ghosts of Libersky et al. 1993); a periodic tube
 adds the copies x -+ L. An image carries its source's mass, h, density and energy. A
 periodic 2D/3D box uses minimum-image offsets instead.
+
+Images (2D/3D, :func:`wall_images`): each planar wall of a :class:`lpjax.walls.Walls`
+(axis-aligned, the fluid where n . x >= c) mirrors every particle across it,
+x' = x - 2 (n . x - c) n, with the velocity's normal component reversed,
+u' = u - 2 (u . n) n; walls on different axes meeting at a corner add the image mirrored
+across both (the corner's own ghosts), so a particle near a corner sees a full
+neighbourhood. Every particle is imaged, so the extended set is (1 + images) N long; only
+its first N rows are candidates' rows (the forces act on real particles), so the cost is
+in the list's rebuilds, not in the steps.
 """
 from __future__ import annotations
 
@@ -32,9 +41,10 @@ from ..neighbours import minimum_image
 
 
 class Domain(NamedTuple):
-    """Static description: dimension, 1D images ((a, b): x' = a x + b, u' = a u), the
-    periodic box (2D/3D, or None) and, for a periodic tube, (x_left, period) (positions
-    are wrapped into it between chunks so that the images at -+ L stay the nearest)."""
+    """Static description: dimension, images ((a, b): x' = a x + b, u' = a u; scalars in
+    1D, per-axis tuples in 2D/3D), the periodic box (2D/3D, or None) and, for a periodic
+    tube, (x_left, period) (positions are wrapped into it between chunks so that the
+    images at -+ L stay the nearest)."""
 
     dim: int
     images: tuple = ()
@@ -61,12 +71,37 @@ def domain_1d(boundary) -> Domain:
     return Domain(1, tuple(imgs))
 
 
+def wall_images(walls) -> tuple:
+    """The images ((a, b) per axis) of solid walls (:class:`lpjax.walls.Walls`): one mirror
+    per wall, x_a' = 2 c n_a - x_a on the wall's axis a (n = +-e_a), and one per set of
+    walls on distinct axes (corners; edges and corners in 3D), the mirrors composed."""
+    import itertools
+
+    dim = walls.dim
+    mirrors = []
+    for n, c in zip(walls.normals, walls.offsets):
+        axis = int(np.flatnonzero(np.asarray(n))[0])
+        mirrors.append((axis, 2.0 * float(c) * float(n[axis])))
+    images = []
+    for k in range(1, dim + 1):
+        for combo in itertools.combinations(mirrors, k):
+            axes = [a for a, _ in combo]
+            if len(set(axes)) < k:  # two walls on one axis: a translation, beyond any kernel
+                continue
+            a, b = [1.0] * dim, [0.0] * dim
+            for axis, shift in combo:
+                a[axis], b[axis] = -1.0, shift
+            images.append((tuple(a), tuple(b)))
+    return tuple(images)
+
+
 def extend(x, u, domain: Domain):
     """Positions and velocities of the extended set (real particles, then each image)."""
     if not domain.images:
         return x, u
     xs, us = [x], [u]
     for a, b in domain.images:
+        a, b = jnp.asarray(a, x.dtype), jnp.asarray(b, x.dtype)
         xs.append(a * x + b)
         us.append(a * u)
     return jnp.concatenate(xs), jnp.concatenate(us)

@@ -69,14 +69,18 @@ def _finite_positive(name, v, strict=True):
 def _domain(problem, dim):
     if hasattr(problem, "boundary"):
         return lists.domain_1d(problem.boundary), None
-    if getattr(problem, "walls", None) is not None:
-        raise ValueError("SPH baseline: solid walls in 2D/3D are not implemented (use a periodic box "
-                         "or free surfaces)")
     box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (dim,)))
+    walls = getattr(problem, "walls", None)
+    images = ()
+    if walls is not None:
+        if box is not None:
+            raise ValueError("SPH baseline: solid walls in a periodic box are not implemented (walls "
+                             "or a periodic box, not both)")
+        images = lists.wall_images(walls)
     g = getattr(problem, "gravity", None)
     if g is not None:
         g = tuple(float(a) for a in np.broadcast_to(np.asarray(g, float), (dim,)))
-    return lists.Domain(dim, (), box), g
+    return lists.Domain(dim, images, box), g
 
 
 def smoothing_length(state: Particles, eta: float):
@@ -137,17 +141,18 @@ class _List:
                 self.M = int(math.ceil(1.5 * self.M))
                 self.reallocations += 1
             return idx, x, reach
+        x_ext, _ = lists.extend(x, x, opt.domain)  # wall images: the list covers them too
         if self.nset is None or cutoff > self.nset.cutoff:  # head room: h may grow a little
-            self.nset = self._allocate(x, HEADROOM * cutoff)
+            self.nset = self._allocate(x_ext, HEADROOM * cutoff)
         nb = self.nset.nbrs
         stale = nb.reference_position + jnp.asarray(1e30, x.dtype)  # forces jax-md to rebuild
         self.nset = eqx.tree_at(lambda s: s.nbrs, self.nset, dataclasses.replace(nb, reference_position=stale))
-        self.nset = _update(self.nset, x)
+        self.nset = _update(self.nset, x_ext)
         try:
-            neighbours.check(self.nset, x)
+            neighbours.check(self.nset, x_ext)
         except neighbours.NeighbourOverflow:
-            self.nset = self._allocate(x, HEADROOM * cutoff)
-        idx = self.nset.idx
+            self.nset = self._allocate(x_ext, HEADROOM * cutoff)
+        idx = self.nset.idx[:opt.n]  # the real particles' rows (into the extended set)
         return idx, x, self.nset.cutoff * (1.0 + self.skin)
 
     def _allocate(self, x, cutoff):
@@ -200,7 +205,8 @@ def run(problem, t_end: float, *, kernel="m4", momentum: str = "symmetric", eta:
 
     Args:
         problem: a 1D Problem (wall, periodic or vacuum ends) or a 2D/3D ProblemND
-            (periodic box or free space, optional gravity; no solid walls).
+            (periodic box, or free space with optional solid walls, mirror images
+            (:func:`lpjax.sph.lists.wall_images`); optional gravity).
         kernel: "m4" (cubic spline), "quintic", "wendland_c2", "wendland_c4".
         momentum: "symmetric" (seminar [3], with grad-h terms), "pair_sum" (the
             (P_i + P_j) / (rho_i rho_j) form) or "difference" (seminar [1]).
@@ -279,7 +285,7 @@ def run(problem, t_end: float, *, kernel="m4", momentum: str = "symmetric", eta:
                 redone += 1
                 continue
             if k == 0:
-                raise NonPhysicalStateError(steps, t, -1, "time step collapsed to 0")
+                raise NonPhysicalStateError(steps, t, -1, "time step collapsed to 0", ladder=False)
             y, t, steps = y1, float(t1), steps + k
             resid = max(resid, float(rec["residual"]))
             h = prepare(y, a).i.h  # the next chunk starts from the solved h of y
@@ -303,7 +309,7 @@ def run(problem, t_end: float, *, kernel="m4", momentum: str = "symmetric", eta:
 def _check_physical(p, eos, steps, t):
     below = np.asarray(p.i.P) < np.asarray(eos.pressure_floor)
     if below.any():
-        raise NonPhysicalStateError(steps, t, int(np.argmax(below)), "P below the EOS floor (e < 0)")
+        raise NonPhysicalStateError(steps, t, int(np.argmax(below)), "P below the EOS floor (e < 0)", ladder=False)
 
 
 def _particles(prepare, y, a, state, eos, dim):
