@@ -248,6 +248,9 @@ class SplashModel:
         if not isinstance(cfg, Mapping):
             cfg = scene_nd.load_case(find_config(str(cfg)), overrides)
         cfg = scene_nd.resolve(cfg)
+        if cfg["scene"]["gas_gap"] > 0:
+            raise ValueError("calibration fits the open trough: scene.gas_gap must be 0 (a gas above the bed "
+                             "is not supported in a differentiated run yet)")
         self.cfg = cfg
         unit = copy.deepcopy(cfg)
         unit["beam"]["protons_per_pulse"], unit["beam"]["gruneisen"] = UNIT_PROTONS, 1.0

@@ -283,3 +283,111 @@ def per_particle(mask, where_true: EOS, where_false: EOS) -> EOS:
                          f"and {type(where_false).__name__}")
     mask = jnp.asarray(mask)
     return jax.tree.map(lambda x, y: jnp.where(mask, x, y), a, b)
+
+
+class Mixture(EOS):
+    """Several materials in one scene, each particle its own (a material index).
+
+    ``index`` (N,) picks each particle's material from ``materials`` (EOS of any classes,
+    scalar parameters: mercury with its cavitation model next to air, a powder next to a
+    gas). Every relation is the particle's own material's, ``jnp.where`` over the
+    materials; the per-particle ``shock_coefficient``, ``interface_floor`` and
+    ``pressure_floor`` are what the 2D sweep takes per side of a pair (the larger floor, each
+    side its own A), as for :func:`per_particle`. Build it with :func:`mixture`, which adds
+    the cavitation model (:meth:`_CavitatingMixture.cavitate`) only when a material has one,
+    so a scene whose materials all hold no tension compiles no release step.
+    """
+
+    index: jnp.ndarray
+    materials: tuple
+
+    def __init__(self, index, materials):
+        self.index = jnp.asarray(index, jnp.int32)
+        self.materials = tuple(materials)
+
+    def __check_init__(self):
+        if len(self.materials) < 1 or not all(isinstance(m, EOS) for m in self.materials):
+            raise ValueError(f"Mixture: materials must be EOS; got {[type(m).__name__ for m in self.materials]}")
+        idx = _concrete_index(self.index)
+        if idx is not None and (idx.ndim != 1 or idx.min(initial=0) < 0 or idx.max(initial=0) >= len(self.materials)):
+            raise ValueError(f"Mixture: index must be a 1D array of material numbers in [0, {len(self.materials)}); "
+                             f"got values {np.unique(idx)[:8].tolist()}")
+
+    def _pick(self, values):
+        out = jnp.broadcast_to(values[-1], self.index.shape) if jnp.ndim(values[-1]) == 0 else values[-1]
+        for k in range(len(values) - 2, -1, -1):
+            out = jnp.where(self.index == k, values[k], out)
+        return out
+
+    def internal_energy(self, P, V):
+        return self._pick([m.internal_energy(P, V) for m in self.materials])
+
+    def pressure(self, e, V):
+        return self._pick([m.pressure(e, V) for m in self.materials])
+
+    def sound_speed_sq(self, P, V):
+        return self._pick([m.sound_speed_sq(P, V) for m in self.materials])
+
+    @property
+    def pressure_floor(self):
+        return self._pick([jnp.asarray(m.pressure_floor) for m in self.materials])
+
+    @property
+    def interface_floor(self):
+        return self._pick([jnp.asarray(m.interface_floor) for m in self.materials])
+
+    @property
+    def shock_coefficient(self):
+        return self._pick([jnp.asarray(m.shock_coefficient) for m in self.materials])
+
+    @property
+    def rho0(self):
+        """Each particle's reference density, where its material has one (else nan)."""
+        return self._pick([jnp.asarray(getattr(m, "rho0", jnp.nan)) for m in self.materials])
+
+
+class _CavitatingMixture(Mixture):
+    """A :class:`Mixture` with a material that releases tension (``cavitate``)."""
+
+    def cavitate(self, P, V) -> Cavitation:
+        """Each particle's own material's release (:meth:`Mercury.cavitate`,
+        :meth:`TungstenPowder.cavitate`); particles of a material without one are
+        returned unchanged, bit for bit."""
+        Pn, en = P, self.internal_energy(P, V)
+        de, mask = jnp.zeros_like(P), jnp.zeros(P.shape, bool)
+        for k, m in enumerate(self.materials):
+            if hasattr(m, "cavitate"):
+                c, mine = m.cavitate(P, V), self.index == k
+                Pn, en = jnp.where(mine, c.P, Pn), jnp.where(mine, c.e, en)
+                de, mask = jnp.where(mine, c.de, de), mask | (mine & c.mask)
+        return Cavitation(Pn, en, de, mask)
+
+
+def _concrete_index(a):
+    try:
+        return np.asarray(a)
+    except Exception:  # traced
+        return None
+
+
+def mixture(index, *materials) -> Mixture:
+    """The :class:`Mixture` of ``materials`` by particle ``index``; with the cavitation
+    model exactly when one of the materials has it."""
+    cls = _CavitatingMixture if any(hasattr(m, "cavitate") for m in materials) else Mixture
+    return cls(index, materials)
+
+
+def same_material(eos: EOS, j):
+    """(N, K) True where particle i and its partner j (indices ``j``, (N, K)) are of one
+    material: every per-particle (1D) leaf of the EOS equal on both (a :class:`Mixture`'s
+    index, :func:`per_particle`'s parameters). None for an EOS with scalar parameters only
+    (one material). The 2D sweep's one-sided fits take only such pairs, so that a
+    reconstruction does not reach across a material interface (lpjax.sweep)."""
+    leaves = [a for a in jax.tree_util.tree_leaves(eos) if jnp.ndim(a) == 1]
+    if not leaves:
+        return None
+    same = None
+    for a in leaves:
+        s = a[j] == a[:, None]
+        same = s if same is None else same & s
+    return same

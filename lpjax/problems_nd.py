@@ -215,7 +215,7 @@ TROUGH_LENGTH = 0.04  # m: the powder trough's length along the beam (the semina
 def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_pulse=3e11,
                   energy_per_proton=1e-12, gruneisen=1.7, g=9.81, amplitude=0.0, wavelength=None,
                   seed=None, eos=None, transverse=None, longitudinal=None, section_z=None, pulse_length=0.0,
-                  precision="float64"):
+                  air_gap=0.0, air=(1.2, 1.0e5, 1.4), precision="float64"):
     """Tungsten powder in a trough hit by a proton pulse: the 2D cross-section (SI units).
 
     The trough is ``width`` wide (walls at x = +-width/2 and a floor at y = 0, open top);
@@ -238,6 +238,14 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     ``pulse_length`` > 0 delivers the rise over that many seconds (solver_nd.Pulse)
     instead of at t = 0.
 
+    ``air_gap`` > 0 closes the container with a lid that height above the surface and
+    fills the gap with air, ``air`` = (rho, P, gamma) (an ideal gas at the particles'
+    spacing, so each air particle has rho_air / rho of a bed particle's mass): two
+    materials, a material-index EOS (lpjax.materials.mixture; the bed's cavitation model
+    kept), the bed's surface an interface instead of a free surface. The bed's pressure is
+    the air's plus its own weight's; only the bed is heated (the air's deposit is smaller by
+    the density ratio); ``meta["bed"]`` marks the bed's particles.
+
     The trough size, sigma, intensity and energy per proton are assumptions (the
     seminar gives no cross-section; docs/method_nd.md), the defaults chosen to give splash
     velocities of the experiment's order (0.1 to 0.5 m/s).
@@ -247,6 +255,8 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
 
     n = _n(n)
     eos = TungstenPowder() if eos is None else eos
+    if not air_gap >= 0:
+        raise ValueError(f"air_gap must be >= 0 (m; 0: an open top); got {air_gap!r}")
     h = depth / n
     nx = int(round(width / h))
     x, _ = lattice((nx, n), (-0.5 * width, 0.0), (0.5 * width, depth))
@@ -266,43 +276,90 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
         x = x[x[:, 1] < top_of(x[:, 0])]
         top = top_of(x[:, 0])
     else:
-        top = np.full(len(x), depth)
+        top_of = lambda xc: np.full(len(xc), depth)  # noqa: E731
+        top = top_of(x[:, 0])
     rho0 = float(eos.rho0)
-    P = rho0 * g * (top - x[:, 1])
+    p_top = 0.0
+    bed = np.ones(len(x), bool)
+    if air_gap > 0:  # the gap above the surface, up to the lid, filled with air at the same spacing
+        rho_air, p_top, gamma_air = (float(a) for a in air)
+        if not (rho_air > 0 and p_top > 0 and gamma_air > 1):
+            raise ValueError(f"air = (rho, P, gamma) must have rho > 0, P > 0 and gamma > 1; got {air!r}")
+        lid = depth + amplitude + air_gap
+        rows = int(np.ceil(lid / h - 1e-9))
+        xa, _ = lattice((nx, rows), (-0.5 * width, 0.0), (0.5 * width, rows * h))
+        xa = xa[(xa[:, 1] >= top_of(xa[:, 0])) & (xa[:, 1] < lid)]
+        x = np.concatenate([x, xa])
+        bed = np.concatenate([bed, np.zeros(len(xa), bool)])
+        top = np.concatenate([top, xa[:, 1]])
+    P = np.where(bed, p_top + rho0 * g * (top - x[:, 1]), p_top)
     profile = GaussianProfile(sigma, sigma, 0.0, 0.5 * depth) if transverse is None else transverse
     along = UniformLongitudinal(TROUGH_LENGTH) if longitudinal is None else longitudinal
-    deposition, dP = section_pressure_rise(profile, along, protons_per_pulse, energy_per_proton, gruneisen, x,
+    deposition, dP = section_pressure_rise(profile, along, protons_per_pulse, energy_per_proton, gruneisen, x[bed],
                                            "the bed", section_z)
-    st = make_state(x, np.full(len(x), rho0), np.zeros_like(x), P + (0.0 if pulse_length else dP), h * h,
-                    precision, eos)
-    walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, depth), sides=["x-", "x+", "y-"])
+    dP = _scatter(bed, dP)
+    rho = np.where(bed, rho0, float(air[0]) if air_gap > 0 else rho0)
+    if air_gap > 0:
+        from .materials import mixture
+        eos = mixture(np.where(bed, 0, 1), eos, PolytropicGas(float(air[2])))
+    st = make_state(x, rho, np.zeros_like(x), P + (0.0 if pulse_length else dP), h * h, precision, eos)
+    sides = ["x-", "x+", "y-"] + (["y+"] if air_gap > 0 else [])
+    top_wall = depth + amplitude + air_gap if air_gap > 0 else depth
+    walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, top_wall), sides=sides)
     return ProblemND(st, eos, None, "powder-trough", surfaces=True, walls=walls, gravity=(0.0, -g),
                      pulse=Pulse(dP, float(pulse_length)) if pulse_length else None,
                      meta={"depth": depth, "width": width, "peak_dP": float(dP.max()), "g": g,
                            "energy_per_proton": float(deposition.energy_per_proton),
                            "section_z": along.peak if section_z is None else float(section_z),
-                           "surface_height": top})
+                           "surface_height": top, "bed": bed, "air_gap": float(air_gap)})
+
+
+def _scatter(mask, values):
+    """An array of zeros with ``values`` where ``mask``."""
+    out = np.zeros(mask.shape, np.asarray(values).dtype)
+    out[mask] = values
+    return out
 
 
 def two_material_strip(n=50, *, rows=6, left=(1000.0, 0.0, 1e9), right=(50.0, 0.0, 1e5),
-                       water=(4.4, 6e8), gamma_air=1.4, x0=0.7, precision="float64"):
+                       water=(4.4, 6e8), gamma_air=1.4, x0=0.7, liquid=None, precision="float64"):
     """The water-air shock tube of ``lpjax verify two-material`` (lpjax.verify.WATER_AIR)
     as a 2D strip [0, 1] x [0, rows / n], walls at x = 0 and 1, periodic along y (the box
     along x is 1.5 long, the gap never crossed): stiffened gas left of x0, ideal gas right,
-    one EOS with per-particle parameters (lpjax.materials.per_particle)."""
-    from .materials import per_particle
+    one EOS with per-particle parameters (lpjax.materials.per_particle).
+
+    ``liquid``: another EOS for the left side, such as lpjax.materials.Mercury with its
+    cavitation model; the two materials are then a material-index
+    :func:`lpjax.materials.mixture` (mercury against air: :func:`mercury_air_strip`)."""
+    from .materials import mixture, per_particle
 
     n = _n(n)
     Ly = rows / n
     x, h = lattice((n, rows), (0.0, 0.0), (1.0, Ly))
     water_side = x[:, 0] < x0
-    eos = per_particle(jnp.asarray(water_side), StiffenedGas(*water), PolytropicGas(gamma_air))
+    if liquid is None:
+        eos = per_particle(jnp.asarray(water_side), StiffenedGas(*water), PolytropicGas(gamma_air))
+    else:
+        eos = mixture(np.where(water_side, 0, 1), liquid, PolytropicGas(gamma_air))
     rho = np.where(water_side, left[0], right[0])
     P = np.where(water_side, left[2], right[2])
     st = make_state(x, rho, np.zeros_like(x), P, h.prod(), precision)
     return ProblemND(st, eos, (1.5, Ly), "two-material-2d", surfaces=False,
                      walls=Walls.box((0.0, 0.0), (1.0, Ly), sides=["x-", "x+"]),
                      meta={"x0": x0, "n_left": int(water_side.sum())})
+
+
+MERCURY_AIR = ((13534.0, 0.0, 1e9), (1.2, 0.0, 1e5))  # lpjax.stability's 1D tube: density ratio 1.1e4
+
+
+def mercury_air_strip(n=200, *, rows=6, x0=0.5, precision="float64"):
+    """Mercury (lpjax.materials.Mercury, its cavitation model included) at 1e9 Pa against
+    air at 1e5 Pa, density ratio 1.1e4: lpjax.stability's 1D mercury-air tube as a 2D
+    strip (:func:`two_material_strip`), the exact solution that of the stiffened gas
+    Mercury().liquid against the ideal gas."""
+    from .materials import Mercury
+    return two_material_strip(n, rows=rows, left=MERCURY_AIR[0], right=MERCURY_AIR[1], x0=x0,
+                              liquid=Mercury(), precision=precision)
 
 
 def mercury_jet(n=16, *, radius=0.005, sigma_x=0.0015, sigma_y=0.0008, x0=0.0, y0=0.0,

@@ -6,7 +6,10 @@ A scene file has the sections of a 1D case (:mod:`lpjax.scene1d`) plus the physi
 scene declares::
 
     scene:      kind (powder-trough, mercury-thimble), name, geometry (n, width, depth),
-                surface perturbation, t_end
+                surface perturbation, gas_gap (m; > 0: a lid that far above the surface
+                and the gap filled with the gas of section gas), t_end
+    gas:        rho, pressure, gamma of the ideal gas in the gap (air by default); two
+                materials then (lpjax.materials.mixture), the headline over the bed only
     material:   the powder EOS coefficients (lpjax.materials.TungstenPowder), or for the
                 thimble mercury's (lpjax.materials.Mercury: gamma, rho0, c0,
                 p_cavitation, p_vapour; its step has the cavitation model)
@@ -73,7 +76,13 @@ SCHEMA = {
         "amplitude": 0.0,  # surface perturbation (m); 0: flat
         "wavelength": None,  # of a cosine perturbation (m); default: the width
         "seed": None,  # random perturbation (five modes) instead of a cosine
+        "gas_gap": 0.0,  # m; > 0: a lid this far above the surface, the gap filled with the gas below
         "t_end": Required(float, doc="final time (s)"),
+    },
+    "gas": {  # the gas in the gap (scene.gas_gap > 0): an ideal gas, air by default
+        "rho": 1.2,  # kg/m^3
+        "pressure": 1.0e5,  # Pa
+        "gamma": 1.4,
     },
     "material": {
         "gamma": 10.0,
@@ -144,6 +153,13 @@ def resolve(cfg: Mapping) -> dict:
         raise ConfigError(f"scene.wavelength must be > 0; got {s['wavelength']!r}")
     if s["seed"] is not None and (isinstance(s["seed"], bool) or not isinstance(s["seed"], int)):
         raise ConfigError(f"scene.seed must be an integer; got {s['seed']!r}")
+    if not _number("scene.gas_gap", s["gas_gap"]) >= 0:
+        raise ConfigError(f"scene.gas_gap must be >= 0 (m; 0: an open top); got {s['gas_gap']!r}")
+    if s["gas_gap"] > 0:
+        gas = out["gas"]
+        for key, lo in (("rho", 0.0), ("pressure", 0.0), ("gamma", 1.0)):
+            if not _number(f"gas.{key}", gas[key]) > lo:
+                raise ConfigError(f"gas.{key} must be > {lo:g}; got {gas[key]!r}")
     m = out["material"]
     if not _number("material.gamma", m["gamma"]) > 1:
         raise ConfigError(f"material.gamma must be > 1; got {m['gamma']!r}")
@@ -280,32 +296,41 @@ def build_problem(cfg: Mapping):
         protons_per_pulse=b["protons_per_pulse"], energy_per_proton=b["energy_per_proton"],
         gruneisen=b["gruneisen"], g=g, amplitude=s["amplitude"], wavelength=s["wavelength"],
         seed=s["seed"], eos=eos, transverse=table, longitudinal=beam_longitudinal(b, problems_nd.TROUGH_LENGTH),
-        section_z=b["section_z"], pulse_length=b["pulse_length"], precision=prec)
+        section_z=b["section_z"], pulse_length=b["pulse_length"], air_gap=s["gas_gap"],
+        air=(cfg["gas"]["rho"], cfg["gas"]["pressure"], cfg["gas"]["gamma"]), precision=prec)
     if g == 0.0:
         prob.gravity = None  # the step is built without a gravity term
     prob.name = s["name"]
     return prob
 
 
-def splash(state, y_top0: float) -> dict:
+def splash(state, y_top0: float, bed=None) -> dict:
     """The headline diagnostic: splash velocity (largest u_y, m/s) and lift height (the
-    highest particle's rise above the initial highest particle, m)."""
+    highest particle's rise above the initial highest particle, m), over the bed's
+    particles ``bed`` (a mask; None: all, as without a gas above the bed)."""
     u = np.asarray(state.u)
     y = np.asarray(state.x[:, 1])
+    if bed is not None:
+        u, y = u[bed], y[bed]
     return {"splash_velocity": float(u[:, 1].max()), "lift_height": float(y.max() - y_top0)}
 
 
-def _frame(path: Path, state, t: float, title: str, box) -> None:
+def _frame(path: Path, state, t: float, title: str, box, bed=None, lid=None) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     x = np.asarray(state.x)
+    bed = np.ones(len(x), bool) if bed is None else bed
     fig, ax = plt.subplots(figsize=(6.4, 3.8))
-    sc = ax.scatter(1e3 * x[:, 0], 1e3 * x[:, 1], c=np.asarray(state.u[:, 1]), s=6, cmap="coolwarm")
+    if not bed.all():  # the gas above the bed, in grey
+        ax.scatter(1e3 * x[~bed, 0], 1e3 * x[~bed, 1], c="0.8", s=3)
+    sc = ax.scatter(1e3 * x[bed, 0], 1e3 * x[bed, 1], c=np.asarray(state.u[bed, 1]), s=6, cmap="coolwarm")
     fig.colorbar(sc, ax=ax, label="u_y (m/s)")
     (x0, x1), y1 = box
     ax.plot(1e3 * np.array([x0, x0, x1, x1]), 1e3 * np.array([y1, 0, 0, y1]), "k-", lw=1.5)
+    if lid is not None:
+        ax.plot(1e3 * np.array([x0, x1]), 1e3 * np.array([lid, lid]), "k-", lw=1.5)
     ax.set_aspect("equal")
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
@@ -410,8 +435,10 @@ def run_case(cfg: Mapping, *, echo: bool = True):
     cfg = resolve(cfg)
     problem = build_problem(cfg)
     s = cfg["scene"]
-    y_top0 = float(np.asarray(problem.state.x[:, 1]).max())
-    box = ((-0.5 * s["width"], 0.5 * s["width"]), s["depth"] + s["amplitude"] + 0.5 * s["depth"])
+    bed = np.asarray(problem.meta["bed"]) if s["gas_gap"] > 0 else None
+    y_top0 = float(np.asarray(problem.state.x[:, 1])[bed if bed is not None else slice(None)].max())
+    lid = s["depth"] + s["amplitude"] + s["gas_gap"] if bed is not None else None
+    box = ((-0.5 * s["width"], 0.5 * s["width"]), lid or s["depth"] + s["amplitude"] + 0.5 * s["depth"])
     band = EXPERIMENT_BAND.get(s["kind"])
 
     def rows(h, result):
@@ -421,8 +448,8 @@ def run_case(cfg: Mapping, *, echo: bool = True):
                 ("energy drift", f"{h['energy_rel_drift']:.3e} (gravity's potential included; "
                                  "released tension adds energy)")]
 
-    return run_scene(cfg, problem, diagnostic=lambda st: splash(st, y_top0),
-                     frame=lambda path, st, t: _frame(path, st, t, s["name"], box),
+    return run_scene(cfg, problem, diagnostic=lambda st: splash(st, y_top0, bed),
+                     frame=lambda path, st, t: _frame(path, st, t, s["name"], box, bed, lid),
                      history_plot=lambda path, hist, title: _history_plot(path, hist, title, s["kind"]),
                      history_name="splash.png", headline={"peak_pressure_rise": problem.meta["peak_dP"]},
                      rows=rows, echo=echo, w0=w0)

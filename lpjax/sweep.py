@@ -23,7 +23,12 @@ on the left and right cone stencils give derivatives a_b, b_b of u_a and P; the 
 phi (:mod:`lpjax.limiter`) blends them into the slope phi (a_b + b_b) / 2; the LP
 characteristic equations advance u_a and P by dt/2 (the predictor); the states are
 reconstructed to the pair midpoint with the full limited gradient. Particles at a free
-surface or with a badly conditioned fit use first order. The fallback ladder redoes the
+surface or with a badly conditioned fit use first order. With two materials
+(per-particle EOS) the one-sided fits take only pairs of the particle's own material
+(:func:`lpjax.materials.same_material`; lp-method.md: "between two materials, ghost states
+come from a Riemann problem normal to the interface", which the pair fluxes are), so a
+particle whose cone across an interface is then empty is first order there, as at a free
+surface. The fallback ladder redoes the
 pairs of a particle left non-physical at first order and then at order 0.
 
 Geometry (pairs, fits, areas) is evaluated at the mid-sweep positions x + dt/2 u_a, so
@@ -53,6 +58,7 @@ from .geometry import (CLOSURE_ITERS, Geometry, build, close, close_exact, compo
                        one_sided_derivative, pair_area, with_component)
 from .eos import safe_sqrt
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
+from .materials import same_material
 from .neighbours import Candidates
 from .pairs import STEP_SLACK, Pairs, compact, offsets, refresh, search_radius
 from .scheme1d import admissible
@@ -198,7 +204,9 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     F1_i = jnp.broadcast_to(F[:, None, :], pairs.d.shape[:2] + (2,))
     F1_j = F[pairs.j]
     if order == 2:
-        g = limited_gradient(pairs, geo, F, vol, limiter)  # (N, d, 2)
+        same = same_material(eos, pairs.j)  # two materials: the fits stay on their own side
+        fit = pairs if same is None else pairs._replace(mask=pairs.mask & same)
+        g = limited_gradient(fit, geo, F, vol, limiter)  # (N, d, 2)
         ga = component(g, axis, 1)  # (N, 2): d(u_a, P)/dx_a
         Fh = jnp.stack([ua - 0.5 * dt * V * ga[:, 1], P - 0.5 * dt * rho * c * c * ga[:, 0]], -1)
         half = 0.5 * pairs.d

@@ -220,3 +220,41 @@ def test_absolute_table_is_the_deposit_where_the_longitudinal_profile_peaks(tmp_
 def test_bad_longitudinal_beam_is_refused_naming_the_key(override, match):
     with pytest.raises(ConfigError, match=match):
         scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [override]))
+
+
+def test_thimble_under_air_is_two_materials_in_a_closed_container():
+    """configs/mercury-thimble-air.yaml: a lid 5 mm above the pool and air at 1 bar in the
+    gap, at the pool's spacing. The EOS is the material index (mercury's cavitation model
+    kept), the container has four walls, the air is at its pressure and the pool at the
+    air's plus its weight's plus the pulse's; the headline is the pool's. Without the
+    beam, after 0.2 ms under gravity the pool is at rest to 2e-4 m/s (the open pool's at-rest
+    level, docs/applications.md) and the energy holds to 1e-9."""
+    from lpjax import solver_nd
+
+    cfg = scene_nd.load_case(CONFIG_DIR / "mercury-thimble-air.yaml")
+    p = scene_nd.build_problem(cfg)
+    n, bed = cfg["scene"]["n"], np.asarray(p.meta["bed"])
+    assert bed.sum() == n * 2 * n and (~bed).sum() == n * 2 * (n // 2)  # 5 mm of air: n / 2 rows
+    assert hasattr(p.eos, "cavitate") and np.asarray(p.eos.index).tolist() == np.where(bed, 0, 1).tolist()
+    assert len(p.walls.normals) == 4
+    P, y = np.asarray(p.state.P), np.asarray(p.state.x[:, 1])
+    assert np.all(P[~bed] == 1e5)
+    rest = scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-thimble-air.yaml",
+                                                     ["beam.protons_per_pulse=0"]))
+    P0 = np.asarray(rest.state.P)
+    np.testing.assert_allclose(P0[bed], 1e5 + 13534.0 * 9.81 * (0.01 - y[bed]), rtol=1e-12)
+    assert P[bed].max() > 1e8  # the pulse
+    r = solver_nd.run(rest, 2e-4)
+    assert float(np.abs(np.asarray(r.state.u)[bed]).max()) < 5e-4
+    assert abs(r.conservation["energy_rel_drift"]) < 1e-9
+
+
+@pytest.mark.parametrize("override, match", [
+    ("scene.gas_gap=-0.001", "scene.gas_gap must be >= 0"),
+    ("gas.gamma=1.0", "gas.gamma must be > 1"),
+    ("gas.rho=0", "gas.rho must be > 0"),
+    ("gas.temperature=300", "unknown config key 'gas.temperature'"),
+])
+def test_bad_gas_is_refused_naming_the_key(override, match):
+    with pytest.raises(ConfigError, match=match):
+        scene_nd.load_case(CONFIG_DIR / "mercury-thimble-air.yaml", [override])
