@@ -291,8 +291,8 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
         xa = xa[(xa[:, 1] >= top_of(xa[:, 0])) & (xa[:, 1] < lid)]
         x = np.concatenate([x, xa])
         bed = np.concatenate([bed, np.zeros(len(xa), bool)])
-        top = np.concatenate([top, xa[:, 1]])
-    P = np.where(bed, p_top + rho0 * g * (top - x[:, 1]), p_top)
+        top = np.concatenate([top, np.full(len(xa), np.nan)])  # a surface height of the bed only
+    P = np.where(bed, p_top + rho0 * g * (np.where(bed, top, 0.0) - x[:, 1]), p_top)
     profile = GaussianProfile(sigma, sigma, 0.0, 0.5 * depth) if transverse is None else transverse
     along = UniformLongitudinal(TROUGH_LENGTH) if longitudinal is None else longitudinal
     deposition, dP = section_pressure_rise(profile, along, protons_per_pulse, energy_per_proton, gruneisen, x[bed],

@@ -36,6 +36,7 @@ from .eos import PolytropicGas
 from .errors import LPError
 from .materials import Mercury
 from .problems import Problem, riemann_problem, two_material_riemann, vacuum_column
+from .problems_nd import MERCURY_AIR  # mercury at 1e9 Pa | air at 1e5 Pa
 from .riemann_exact import ExactRiemannSolver, Side
 from .state import Particles
 from .verify import l1_density_error
@@ -125,7 +126,6 @@ SOD = ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1))
 RATIO_1E6 = ((1.0, 0.0, 1000.0), (1.0, 0.0, 1e-3))
 TORO_123 = ((1.0, -2.0, 0.4), (1.0, 2.0, 0.4))
 NOH_1D = ((1.0, 1.0, 1e-6), (1.0, -1.0, 1e-6))
-MERCURY_AIR = ((13534.0, 0.0, 1e9), (1.2, 0.0, 1e5))
 
 
 def _cases_1d() -> list:
