@@ -258,3 +258,24 @@ def test_thimble_under_air_is_two_materials_in_a_closed_container():
 def test_bad_gas_is_refused_naming_the_key(override, match):
     with pytest.raises(ConfigError, match=match):
         scene_nd.load_case(CONFIG_DIR / "mercury-thimble-air.yaml", [override])
+
+
+def test_powder_under_helium_keeps_the_powders_release():
+    """The same gas gap on the powder trough (the seminar's powder and helium): the mixture
+    keeps the powder's release of tension (TungstenPowder.cavitate) for the bed and leaves
+    the helium alone, and the bed under helium at rest stays at rest over 100 steps."""
+    from lpjax import solver_nd
+
+    cfg = scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml",
+                             ["scene.n=8", "scene.gas_gap=0.005", "gas.rho=0.166", "gas.gamma=1.6667",
+                              "beam.protons_per_pulse=0"])
+    p = scene_nd.build_problem(cfg)
+    bed = np.asarray(p.meta["bed"])
+    assert (~bed).sum() == 16 * 4 and hasattr(p.eos, "cavitate")
+    P, V = np.asarray(p.state.P), np.asarray(p.state.V)
+    c = p.eos.cavitate(np.where(bed, -1.0, P), V)
+    assert np.all(np.asarray(c.P)[bed] == 0.0)  # the powder holds no tension: released to 0
+    assert np.all(np.asarray(c.P)[~bed] == P[~bed])  # the helium is untouched
+    r = solver_nd.run(p, 5e-5)
+    assert r.steps >= 50
+    assert float(np.abs(np.asarray(r.state.u)[bed]).max()) < 1e-3
