@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .eos import EOS, PolytropicGas, StiffenedGas
+from .eos import EOS, PolytropicGas, StiffenedGas, _concrete
 from .eos import check_parameter as _check
 
 # gamma = 1 + B/A for a stiffened gas (B/A = rho0^2 P''(rho0) / (rho0 c0^2) of the isentrope
@@ -308,7 +308,7 @@ class Mixture(EOS):
     def __check_init__(self):
         if len(self.materials) < 1 or not all(isinstance(m, EOS) for m in self.materials):
             raise ValueError(f"Mixture: materials must be EOS; got {[type(m).__name__ for m in self.materials]}")
-        idx = _concrete_index(self.index)
+        idx = _concrete(self.index)
         if idx is not None and (idx.ndim != 1 or idx.min(initial=0) < 0 or idx.max(initial=0) >= len(self.materials)):
             raise ValueError(f"Mixture: index must be a 1D array of material numbers in [0, {len(self.materials)}); "
                              f"got values {np.unique(idx)[:8].tolist()}")
@@ -361,13 +361,6 @@ class _CavitatingMixture(Mixture):
                 Pn, en = jnp.where(mine, c.P, Pn), jnp.where(mine, c.e, en)
                 de, mask = jnp.where(mine, c.de, de), mask | (mine & c.mask)
         return Cavitation(Pn, en, de, mask)
-
-
-def _concrete_index(a):
-    try:
-        return np.asarray(a)
-    except Exception:  # traced
-        return None
 
 
 def mixture(index, *materials) -> Mixture:

@@ -244,7 +244,8 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     materials, a material-index EOS (lpjax.materials.mixture; the bed's cavitation model
     kept), the bed's surface an interface instead of a free surface. The bed's pressure is
     the air's plus its own weight's; only the bed is heated (the air's deposit is smaller by
-    the density ratio); ``meta["bed"]`` marks the bed's particles.
+    the density ratio); ``meta["bed"]`` marks the bed's particles, ``meta["lid"]`` is the
+    lid's height (None: an open top).
 
     The trough size, sigma, intensity and energy per proton are assumptions (the
     seminar gives no cross-section; docs/method_nd.md), the defaults chosen to give splash
@@ -281,11 +282,11 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     rho0 = float(eos.rho0)
     p_top = 0.0
     bed = np.ones(len(x), bool)
+    lid = depth + amplitude + air_gap if air_gap > 0 else None  # the closing wall's height
     if air_gap > 0:  # the gap above the surface, up to the lid, filled with air at the same spacing
         rho_air, p_top, gamma_air = (float(a) for a in air)
         if not (rho_air > 0 and p_top > 0 and gamma_air > 1):
             raise ValueError(f"air = (rho, P, gamma) must have rho > 0, P > 0 and gamma > 1; got {air!r}")
-        lid = depth + amplitude + air_gap
         rows = int(np.ceil(lid / h - 1e-9))
         xa, _ = lattice((nx, rows), (-0.5 * width, 0.0), (0.5 * width, rows * h))
         xa = xa[(xa[:, 1] >= top_of(xa[:, 0])) & (xa[:, 1] < lid)]
@@ -298,20 +299,19 @@ def powder_trough(n=10, *, width=0.02, depth=0.01, sigma=0.002, protons_per_puls
     deposition, dP = section_pressure_rise(profile, along, protons_per_pulse, energy_per_proton, gruneisen, x[bed],
                                            "the bed", section_z)
     dP = _scatter(bed, dP)
-    rho = np.where(bed, rho0, float(air[0]) if air_gap > 0 else rho0)
+    rho = np.where(bed, rho0, float(air[0]))
     if air_gap > 0:
         from .materials import mixture
         eos = mixture(np.where(bed, 0, 1), eos, PolytropicGas(float(air[2])))
     st = make_state(x, rho, np.zeros_like(x), P + (0.0 if pulse_length else dP), h * h, precision, eos)
-    sides = ["x-", "x+", "y-"] + (["y+"] if air_gap > 0 else [])
-    top_wall = depth + amplitude + air_gap if air_gap > 0 else depth
-    walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, top_wall), sides=sides)
+    sides = ["x-", "x+", "y-"] + (["y+"] if lid is not None else [])
+    walls = Walls.box((-0.5 * width, 0.0), (0.5 * width, depth if lid is None else lid), sides=sides)
     return ProblemND(st, eos, None, "powder-trough", surfaces=True, walls=walls, gravity=(0.0, -g),
                      pulse=Pulse(dP, float(pulse_length)) if pulse_length else None,
                      meta={"depth": depth, "width": width, "peak_dP": float(dP.max()), "g": g,
                            "energy_per_proton": float(deposition.energy_per_proton),
                            "section_z": along.peak if section_z is None else float(section_z),
-                           "surface_height": top, "bed": bed, "air_gap": float(air_gap)})
+                           "surface_height": top, "bed": bed, "air_gap": float(air_gap), "lid": lid})
 
 
 def _scatter(mask, values):

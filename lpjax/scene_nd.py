@@ -437,7 +437,7 @@ def run_case(cfg: Mapping, *, echo: bool = True):
     s = cfg["scene"]
     bed = np.asarray(problem.meta["bed"]) if s["gas_gap"] > 0 else None
     y_top0 = float(np.asarray(problem.state.x[:, 1])[bed if bed is not None else slice(None)].max())
-    lid = s["depth"] + s["amplitude"] + s["gas_gap"] if bed is not None else None
+    lid = problem.meta["lid"]
     box = ((-0.5 * s["width"], 0.5 * s["width"]), lid or s["depth"] + s["amplitude"] + 0.5 * s["depth"])
     band = EXPERIMENT_BAND.get(s["kind"])
 

@@ -59,14 +59,18 @@ def test_bad_scene_is_refused_naming_the_key(override, match):
         scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [override])
 
 
-@pytest.mark.parametrize("override, match", [
-    ("material.n=0.5", "unknown config key 'material.n'"),  # mercury has no compaction
-    ("material.p_cavitation=0", "p_cavitation must be < 0"),
-    ("material.c0=-1", "material.c0 must be > 0"),
+@pytest.mark.parametrize("name, override, match", [
+    ("mercury-thimble.yaml", "material.n=0.5", "unknown config key 'material.n'"),  # mercury has no compaction
+    ("mercury-thimble.yaml", "material.p_cavitation=0", "p_cavitation must be < 0"),
+    ("mercury-thimble.yaml", "material.c0=-1", "material.c0 must be > 0"),
+    ("mercury-thimble-air.yaml", "scene.gas_gap=-0.001", "scene.gas_gap must be >= 0"),
+    ("mercury-thimble-air.yaml", "gas.gamma=1.0", "gas.gamma must be > 1"),
+    ("mercury-thimble-air.yaml", "gas.rho=0", "gas.rho must be > 0"),
+    ("mercury-thimble-air.yaml", "gas.temperature=300", "unknown config key 'gas.temperature'"),
 ])
-def test_bad_thimble_is_refused_naming_the_key(override, match):
+def test_bad_thimble_is_refused_naming_the_key(name, override, match):
     with pytest.raises(ConfigError, match=match):
-        scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "mercury-thimble.yaml", [override]))
+        scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / name, [override]))
 
 
 def test_thimble_step_has_the_cavitation_model_the_trough_not():
@@ -152,6 +156,10 @@ def test_beam_table_reproduces_the_gaussian_it_tabulates(tmp_path, name):
     ("beam.energy_per_proton=null", "no beam.table is given"),
     ("beam.table=/nonexistent/fluka.csv", "beam.table: .*no such file"),
     ("beam.table_energy_unit=MeV", "beam.table_energy_unit"),
+    ("beam.longitudinal_table=/nonexistent/along.csv", "beam.longitudinal_table: .*no such file"),
+    ("beam.longitudinal_table=3", "beam.longitudinal_table must be the path of a CSV file"),
+    ("beam.section_z=near", "beam.section_z"),
+    ("beam.longitudinal_length_unit=inch", "beam.longitudinal_length_unit"),
 ])
 def test_bad_beam_table_is_refused_naming_the_key(override, match):
     with pytest.raises(ConfigError, match=match):
@@ -211,17 +219,6 @@ def test_absolute_table_is_the_deposit_where_the_longitudinal_profile_peaks(tmp_
     assert along.meta["energy_per_proton"] == pytest.approx(0.5 * uni.meta["energy_per_proton"], rel=1e-12)
 
 
-@pytest.mark.parametrize("override, match", [
-    ("beam.longitudinal_table=/nonexistent/along.csv", "beam.longitudinal_table: .*no such file"),
-    ("beam.longitudinal_table=3", "beam.longitudinal_table must be the path of a CSV file"),
-    ("beam.section_z=near", "beam.section_z"),
-    ("beam.longitudinal_length_unit=inch", "beam.longitudinal_length_unit"),
-])
-def test_bad_longitudinal_beam_is_refused_naming_the_key(override, match):
-    with pytest.raises(ConfigError, match=match):
-        scene_nd.build_problem(scene_nd.load_case(CONFIG_DIR / "powder-trough.yaml", [override]))
-
-
 def test_thimble_under_air_is_two_materials_in_a_closed_container():
     """configs/mercury-thimble-air.yaml: a lid 5 mm above the pool and air at 1 bar in the
     gap, at the pool's spacing. The EOS is the material index (mercury's cavitation model
@@ -249,15 +246,6 @@ def test_thimble_under_air_is_two_materials_in_a_closed_container():
     assert abs(r.conservation["energy_rel_drift"]) < 1e-9
 
 
-@pytest.mark.parametrize("override, match", [
-    ("scene.gas_gap=-0.001", "scene.gas_gap must be >= 0"),
-    ("gas.gamma=1.0", "gas.gamma must be > 1"),
-    ("gas.rho=0", "gas.rho must be > 0"),
-    ("gas.temperature=300", "unknown config key 'gas.temperature'"),
-])
-def test_bad_gas_is_refused_naming_the_key(override, match):
-    with pytest.raises(ConfigError, match=match):
-        scene_nd.load_case(CONFIG_DIR / "mercury-thimble-air.yaml", [override])
 
 
 def test_powder_under_helium_keeps_the_powders_release():
