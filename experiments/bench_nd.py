@@ -116,7 +116,7 @@ def run_one(dim, N, order, precision, chunk, repeats):
 
     # shares of one x sweep, at the state reached
     cand = ns.idx
-    dt = sweep.stable_dt(s, eos, cand, 0.4, box)
+    dt = sweep.stable_dt(s, eos, sweep.step_pairs(s, cand, K, box), 0.4, box)
     r = pairs.search_radius(s.volume, dim)
     f_pairs = jax.jit(lambda x, r, c: pairs.compact(x, r, c, K, box))
     P = f_pairs(s.x, r, cand)

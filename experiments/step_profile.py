@@ -48,7 +48,7 @@ def main():
     st, eos, box = prob.state, prob.eos, tuple(float(b) for b in prob.box)
     nset, K = solver_nd._allocate(st, box)
     cand = neighbours.candidates(nset)
-    dt = sweep.stable_dt(st, eos, cand, 0.4, box)
+    dt = sweep.stable_dt(st, eos, sweep.step_pairs(st, cand, K, box), 0.4, box)
 
     steps = max(args.chunk, 1)
     if args.chunk:

@@ -96,7 +96,7 @@ def main(config="configs/powder-trough.yaml", reps=5):
     prob = model.problem_at(th, intensity)
     st, eos = prob.state, prob.eos
     solver = adjoint.LPSolver(plan)
-    y0 = adjoint.LPState(st, sweep.stable_dt(st, eos, neighbours.candidates(plan.nset), plan.cfl, None))
+    y0 = adjoint.LPState(st, sweep.stable_dt(st, eos, sweep.step_pairs(st, neighbours.candidates(plan.nset), plan.K), plan.cfl))
     ss = solver.init(None, 0.0, 1.0, y0, (eos, plan.nset))
 
     def f(y, e):

@@ -74,6 +74,7 @@ class Plan(eqx.Module):
     walls: object = eqx.field(static=True)
     gravity: tuple | None = eqx.field(static=True)
     forward_steps: int = eqx.field(static=True)
+    kappa: float | None = eqx.field(static=True, default=None)
 
 
 class LPState(eqx.Module):
@@ -96,7 +97,7 @@ class SolverState(eqx.Module):
 
 def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
          closure: int = CLOSURE_ITERS, step_margin: float = 1.25, pair_margin: float = 1.5,
-         capacity_multiplier: float = 2.0, box_margin: float = 0.25):
+         capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None):
     """Run ``problem`` forward (:func:`lpjax.solver_nd.run`) and size a differentiated run.
 
     The forward run has no intermediate output times, so that its steps are the ones
@@ -105,14 +106,15 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     side; its cutoff covers the larger search radius of the two states (times
     CUTOFF_MARGIN); jax-md's buffer has ``capacity_multiplier``
     head room; K is ``pair_margin`` times the largest pair count and ``max_steps``
-    ``step_margin`` times the forward run's steps (plus 16). A run with other parameters
+    ``step_margin`` times the forward run's steps (plus 16). ``kappa``: the search radius
+    in local spacings, as :func:`lpjax.solver_nd.run`'s. A run with other parameters
     (a gradient's neighbourhood, or a calibration's iterates) may need more; it says so
     (:class:`CapacityError`) rather than drop anything.
 
     Returns:
         (Plan, the forward :class:`lpjax.solver_nd.ResultND`).
     """
-    from .solver_nd import run
+    from .solver_nd import check_kappa, run
 
     check_numerics(t_end, order, None, cfl)
     if problem.box is not None:
@@ -125,18 +127,19 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
         raise ValueError("step_margin and pair_margin must be >= 1 and box_margin >= 0; got "
                          f"{step_margin}, {pair_margin}, {box_margin}")
     dim = problem.state.dim
-    fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure)
+    kappa = check_kappa(kappa)
+    fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure, kappa=kappa)
     x0, x1 = np.asarray(problem.state.x), np.asarray(fwd.state.x)
     lo, hi = np.minimum(x0.min(0), x1.min(0)), np.maximum(x0.max(0), x1.max(0))
     lo, hi = lo - box_margin * (hi - lo), hi + box_margin * (hi - lo)
-    r = max(float(np.max(search_radius(s.volume, dim))) for s in (problem.state, fwd.state))
+    r = max(float(np.max(search_radius(s.volume, dim, kappa))) for s in (problem.state, fwd.state))
     radius = CUTOFF_MARGIN * STEP_SLACK * r
     nset = neighbours.allocate(problem.state.x, radius, capacity_multiplier=capacity_multiplier,
                                bounds=(lo, hi))
     K = max(8, int(math.ceil(pair_margin * fwd.diagnostics["max_pairs"])) + 2)
     p = Plan(nset, K, int(math.ceil(step_margin * fwd.steps)) + 16, float(t_end), int(order),
              float(cfl), normalize_limiter(limiter), int(closure), None, bool(problem.surfaces),
-             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps))
+             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa)
     return p, fwd
 
 
@@ -160,12 +163,14 @@ class LPSolver(diffrax.AbstractSolver):
         state = y0.particles
         dt = t1 - t0
         active = st.code == OK
-        new, info = sweep.step(state, eos, neighbours.candidates(st.nset), dt, st.parity,
+        cand = neighbours.candidates(st.nset)
+        new, info = sweep.step(state, eos, cand, dt, st.parity,
                                order=p.order, limiter=p.limiter, K=p.K, box=None,
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
-                               gravity=p.gravity)
+                               gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
+                               kappa=p.kappa)
         nset1 = neighbours.update(st.nset, new.x)
-        r1 = search_radius(new.volume, new.x.shape[1])
+        r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         lo = jnp.asarray(st.nset.origin, new.x.dtype)
         hi = lo + jnp.asarray(st.nset.box, new.x.dtype)
         overflow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > p.K)
@@ -191,7 +196,8 @@ class LPSolver(diffrax.AbstractSolver):
                           i32(jnp.where(fail, part, st.fail_particle)),
                           i32(jnp.where(fail, jnp.argmax(~jnp.all(fin, axis=1)), st.fail_field)),
                           i32(st.steps + ok), i32(jnp.maximum(st.max_pairs, info.pair_count)))
-        dt_next = sweep.stable_dt(state1, eos, neighbours.candidates(nset_out), p.cfl, None)
+        dt_next = sweep.stable_dt(state1, eos, sweep.step_pairs(state1, neighbours.candidates(nset_out), p.K, None,
+                                                                p.kappa), p.cfl, None, p.kappa)
         # after a failure the run ends at once (the clamp lands the next step on t1)
         dt_next = jnp.where(active & ok, dt_next, jnp.asarray(2.0 * p.t_end, dt_next.dtype))
         y1 = LPState(state1, dt_next)
@@ -275,7 +281,8 @@ def rollout(state: Particles, eos, p: Plan, *, checkpoints: int | None | str = "
         if not (isinstance(checkpoints, (int, np.integer)) and checkpoints >= 1):
             raise ValueError(f"checkpoints must be 'auto', None or an integer >= 1; got {checkpoints!r}")
         checkpoints = int(min(checkpoints, max(1, p.max_steps - 1)))  # see auto_checkpoints
-    dt0 = sweep.stable_dt(state, eos, neighbours.candidates(p.nset), p.cfl, None)
+    dt0 = sweep.stable_dt(state, eos, sweep.step_pairs(state, neighbours.candidates(p.nset), p.K, None, p.kappa),
+                          p.cfl, None, p.kappa)
     dtype = state.x.dtype
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: y), LPSolver(p), jnp.asarray(0.0, dtype),

@@ -268,7 +268,8 @@ class SplashModel:
                               jnp.asarray(float(np.asarray(st.x[:, 1]).max()), dt))
         self.intensity0 = float(cfg["beam"]["protons_per_pulse"])
         nm = cfg["numerics"]
-        self.numerics = dict(order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"], closure=nm["closure"])
+        self.numerics = dict(order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"], closure=nm["closure"],
+                             kappa=nm["kappa"])
         self.t_end = float(cfg["scene"]["t_end"])
         self.plan = None
 

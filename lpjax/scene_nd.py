@@ -24,7 +24,8 @@ scene declares::
                 longitudinal_length_unit) and section_z (m along the beam where the
                 section lies; default the middle of the uniform length, or the table's peak)
     gravity:    g (m/s^2); 0 builds a step without a gravity term
-    numerics:   order, cfl, limiter, precision, chunk, closure
+    numerics:   order, cfl, limiter, precision, chunk, closure, kappa (search radius in
+                local spacings; null: 2.5, lpjax.pairs.KAPPA)
     output:     dir, name, snapshots, plot, progress
 
 Unknown keys are refused, naming the key and the valid ones. :func:`run_case` writes, in
@@ -106,6 +107,7 @@ SCHEMA = {
         "precision": Choice("float64", "float32"),
         "chunk": 64,
         "closure": 20,
+        "kappa": None,  # null: lpjax.pairs.KAPPA (2.5 in 2D)
     },
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }
@@ -241,6 +243,11 @@ def check_numerics_and_output(out: Mapping) -> None:
     c = out["numerics"]["closure"]
     if isinstance(c, bool) or not isinstance(c, int) or c < 0:
         raise ConfigError(f"numerics.closure (Jacobi sweeps) must be an integer >= 0; got {c!r}")
+    from .solver_nd import check_kappa
+    try:
+        check_kappa(out["numerics"]["kappa"])
+    except ValueError as exc:
+        raise ConfigError(f"numerics.{exc}") from None
     _check_output(out["output"])
 
 
@@ -399,7 +406,8 @@ def run_scene(cfg: Mapping, problem, *, diagnostic, frame, history_plot, history
     pending = iter(range(1, len(schedule)))
     try:
         result = solver_nd.run(problem, s["t_end"], order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"],
-                               chunk=nm["chunk"], closure=nm["closure"], output_times=schedule[1:-1],
+                               chunk=nm["chunk"], closure=nm["closure"], kappa=nm["kappa"],
+                               output_times=schedule[1:-1],
                                on_output=lambda st, t, step: write(next(pending), st, t, step),
                                progress=out["progress"])  # on_output at every time, t_end too
     finally:

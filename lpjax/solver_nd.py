@@ -1,9 +1,10 @@
 """Time integration in 2D and 3D: jitted Strang-split LP steps in ``lax.scan`` chunks, with
 neighbour sets that are checked on the host and reallocated, never silently truncated.
 
-Each chunk is one compiled scan. Every step updates the jax-md list (a no-op unless a
-particle moved more than half the skin), takes the CFL step (:func:`lpjax.sweep.stable_dt`,
-clamped to land on the next output time) and runs the Strang sweeps. After each step the
+Each chunk is one compiled scan. Every step finds its pair set once
+(:func:`lpjax.sweep.step_pairs`), takes the CFL step over it (:func:`lpjax.sweep.stable_dt`,
+clamped to land on the next output time), runs the Strang sweeps on it and updates the
+jax-md list (a no-op unless a particle moved more than half the skin). After each step the
 scan checks, in order: the jax-md buffer overflowed, a particle had more pairs than the
 K slots, a search radius outgrew the list's cutoff, a particle left the cell-list box
 (status 3: the step is discarded, the host reallocates from the last good state and goes
@@ -104,7 +105,7 @@ class ResultND:
 WIDE_RATIO = 2.0  # radii above this times the 90th percentile make their particles "wide"
 
 
-def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
+def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, kappa=None):
     """A neighbour set and pair capacity K for ``state``.
 
     The cutoff covers STEP_SLACK r_i of every particle but the wide ones (lpjax.neighbours):
@@ -112,7 +113,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
     periodic box of three cells allows. Their number is rounded up to a power of two (the
     shapes, and so the compiled chunk, survive small changes).
     """
-    r = np.asarray(search_radius(state.volume, state.dim, box=box))
+    r = np.asarray(search_radius(state.volume, state.dim, kappa, box=box))
     reach = margin * STEP_SLACK * r
     q = float(np.quantile(r, 0.9))
     cutoff = float(reach.max())
@@ -138,7 +139,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN):
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
-              gravity=None, volume_closure=0):
+              gravity=None, volume_closure=0, kappa=None):
     @jax.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
@@ -149,10 +150,12 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 
             def advance(_):
                 cand = neighbours.candidates(nset)
-                dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, cand, cfl, box), t_stop - t), 0.0)
+                base = sweep.step_pairs(state, cand, K, box, kappa)  # found once: the CFL step and the sweeps
+                dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, base, cfl, box, kappa), t_stop - t), 0.0)
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
-                                       walls=walls, gravity=gravity, volume_closure=volume_closure)
+                                       walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
+                                       kappa=kappa)
                 dE = jnp.zeros((), t.dtype)
                 if pulse_dP is not None:  # only a problem with a pulse has a source term
                     new, dE = _deposit(new, eos, pulse_dP, pulse_tau, t, dt)
@@ -165,7 +168,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 return state, info, nset, jnp.zeros((), t.dtype), jnp.zeros((), t.dtype)
 
             new, info, nset1, dt, dE = jax.lax.cond(active, advance, hold, None)
-            r1 = search_radius(new.volume, new.x.shape[1], box=box)
+            r1 = search_radius(new.volume, new.x.shape[1], kappa, box=box)
             regrow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > K)
                       | (STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, r1)) > nset.cutoff))
             if box is None:
@@ -208,7 +211,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
-        volume_closure: int = 0) -> ResultND:
+        volume_closure: int = 0, kappa: float | None = None) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -220,18 +223,23 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     periodic box is conserved; 0 (the default) uses the flux areas. An option under
     study: it raises Noh's post-shock density from 6.2 to 9.1 and stops the quick Sedov
     run (docs/verification.md, "2D shocks: the volume equation").
+    ``kappa``: the search radius in local spacings, r_i = kappa Vol_i^(1/d)
+    (:func:`lpjax.pairs.search_radius`), which sets the neighbour count (on a lattice about
+    pi kappa^2 - 1 pairs in 2D, 4 pi kappa^3 / 3 - 1 in 3D); None: ``pairs.KAPPA`` (2.5 in
+    2D, 2.0 in 3D).
     """
     for name, v in (("closure", closure), ("volume_closure", volume_closure)):
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
             raise ValueError(f"{name} must be a non-negative number of iterations; got {v!r}")
     check_numerics(t_end, order, None, cfl)
+    kappa = check_kappa(kappa)
     state, eos = problem.state, problem.eos
     box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (state.dim,)))
     lim = normalize_limiter(limiter)
     gravity = _gravity(problem.gravity, state.dim)
     dtype = state.x.dtype
     margin = CUTOFF_MARGIN
-    nset, K = _allocate(state, box, margin=margin)
+    nset, K = _allocate(state, box, margin=margin, kappa=kappa)
     stops = sorted({float(s) for s in output_times if 0 < s < t_end} | {float(t_end)})
     pulse_args, energy_in = (), 0.0
     if problem.pulse is not None:
@@ -252,7 +260,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
-                               gravity, int(volume_closure))
+                               gravity, int(volume_closure), kappa)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein) = out
                 energy_in += float(ein)
@@ -273,7 +281,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
                     need = int(pm)  # includes the discarded step's pair count
                     if int(k) == 0:  # outgrown again within one step: more head room
                         margin *= 1.5
-                    nset, K = _allocate(state, box, K=None, margin=margin)
+                    nset, K = _allocate(state, box, K=None, margin=margin, kappa=kappa)
                     K = max(K, diag["K"], int(math.ceil(1.3 * need)) + 2 if need > diag["K"] else 0)
                     diag["reallocations"] += 1
                     diag["K"] = K
@@ -295,6 +303,21 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     diag["pulse_energy_in"] = energy_in
     return ResultND(state, eos, problem, float(t), steps, _conservation(init, final, (0.0, energy_in)), diag,
                     wall, snaps)
+
+
+KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few pairs for a linear fit
+
+
+def check_kappa(kappa):
+    """The search radius in local spacings, checked: None (the default) or a finite number
+    >= KAPPA_MIN, returned as a float (a static argument of the compiled step)."""
+    if kappa is None:
+        return None
+    if isinstance(kappa, bool) or not isinstance(kappa, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(kappa) or kappa < KAPPA_MIN:
+        raise ValueError(f"kappa (search radius in local spacings) must be a number >= {KAPPA_MIN}; got {kappa!r}: "
+                         "with fewer, a lattice particle's one-sided stencils hold too few pairs for a fit")
+    return float(kappa)
 
 
 def _totals(state, eos, gravity):

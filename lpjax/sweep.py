@@ -59,8 +59,7 @@ from .geometry import (CLOSURE_ITERS, Geometry, build, close, close_exact, compo
 from .eos import safe_sqrt
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .materials import same_material
-from .neighbours import Candidates
-from .pairs import STEP_SLACK, Pairs, compact, offsets, refresh, search_radius
+from .pairs import STEP_SLACK, Pairs, compact, refresh, search_radius
 from .scheme1d import admissible
 from .state import Particles
 
@@ -172,17 +171,19 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
-          step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0):
+          step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
     ``step_pairs``: the step's pair set (:func:`lpjax.pairs.refresh`); else found here.
-    ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images."""
+    ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images.
+    ``kappa``: search radius in local spacings (:func:`lpjax.pairs.search_radius`; None:
+    the default ``KAPPA`` of the dimension)."""
     N, dim = state.x.shape
     ua = component(state.u, axis)
     xa = component(state.x, axis)
     x_mid = with_component(state.x, axis, xa + 0.5 * dt * ua)
     vol = state.volume
-    radius = search_radius(vol, dim, box=box)
+    radius = search_radius(vol, dim, kappa, box=box)
     pairs = compact(x_mid, radius, cand, K, box) if step_pairs is None else refresh(step_pairs, x_mid, radius, box)
     geo = build(pairs, vol, radius, surfaces, x_mid, walls)
     # Volumes at mid-sweep, consistent with the mid-sweep positions: the pair areas close
@@ -284,9 +285,12 @@ def kick(state: Particles, gravity, dt):
 
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
-         walls=None, gravity=None, volume_closure: int = 0):
+         walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
+         kappa: float | None = None):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
-    (:func:`traced_sequence`).
+    (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
+    ``state`` (found here when None; the solver finds it once for the step and
+    :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
 
     ``gravity`` (a static vector, or None: no gravity term in the step) enters as half
     kicks before and after the sweeps (Strang splitting of the source), which is exact
@@ -295,7 +299,8 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     if gravity is not None:
         state = kick(state, gravity, 0.5 * dt)
 
-    base = compact(state.x, search_radius(state.volume, dim, box=box) * STEP_SLACK, cand, K, box)
+    if base is None:
+        base = step_pairs(state, cand, K, box, kappa)
     lvl = jnp.full(state.n, order, jnp.int32)
     ill = jnp.zeros(state.n, bool)
     surf = jnp.zeros(state.n, bool)
@@ -304,7 +309,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     for axis, frac in traced_sequence(dim, parity):
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
-                        step_pairs=base, walls=walls, volume_closure=volume_closure)
+                        step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa)
         lvl = jnp.minimum(lvl, si.level)
         ill, surf = ill | si.ill, surf | si.surface
         cnt = jnp.maximum(cnt, si.pair_count.astype(jnp.int32))
@@ -314,20 +319,27 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     return new, info
 
 
-def stable_dt(state: Particles, eos, cand, cfl, box=None):
-    """dt = CFL min_i h_i / (c_i + max_j |u_j - u_i|), h = Vol^(1/d), over pairs within r_i
-    (the 1D rule of :func:`lpjax.scheme1d.stable_dt` in each direction)."""
-    N, dim = state.x.shape
+def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = None) -> Pairs:
+    """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j), among
+    the candidates (:func:`lpjax.pairs.compact`), at the positions the step starts from.
+    Every sweep of the step refreshes it (:func:`lpjax.pairs.refresh`)."""
+    return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box)
+
+
+def stable_dt(state: Particles, eos, pairs: Pairs, cfl, box=None, kappa: float | None = None):
+    """dt = CFL min_i h_i / (c_i + max_j |u_j - u_i|), h = Vol^(1/d), the maximum over the
+    step's pairs (:func:`step_pairs`) within r_i (the 1D rule of
+    :func:`lpjax.scheme1d.stable_dt` in each direction). Those are the particles i exchanges
+    fluxes with; a candidate of the neighbour list that is not a pair (beyond
+    STEP_SLACK min(r_i, r_j)) does not enter. Reading the K pair slots, not the list's M
+    candidates, makes it a third as dear (docs/performance.md)."""
+    dim = state.dim
     vol = state.volume
     h = vol ** (1.0 / dim)
-    r = search_radius(vol, dim, box=box)
-    cand = cand.idx if isinstance(cand, Candidates) else cand  # a pair counted twice is harmless here
-    valid = cand < N
-    j = jnp.where(valid, cand, 0)
-    d = offsets(state.x, jnp.arange(N)[:, None], j, box)
-    near = valid & (jnp.sum(d * d, axis=-1) < (r * r)[:, None])
-    du = safe_sqrt(jnp.sum((state.u[j] - state.u[:, None, :]) ** 2, axis=-1))  # |du| = 0 at rest: no NaN gradient
-    dumax = jnp.max(jnp.where(near, du, 0.0), axis=1, initial=0.0)  # initial: no candidates at all (N = 1)
+    r = search_radius(vol, dim, kappa, box=box)
+    near = pairs.mask & (jnp.sum(pairs.d * pairs.d, axis=-1) < (r * r)[:, None])
+    du = safe_sqrt(jnp.sum((state.u[pairs.j] - state.u[:, None, :]) ** 2, axis=-1))  # |du| = 0 at rest: no NaN gradient
+    dumax = jnp.max(jnp.where(near, du, 0.0), axis=1, initial=0.0)  # initial: no pairs at all (N = 1)
     speed = eos.sound_speed(state.P, state.V) + dumax
     ratio = jnp.where(speed > 0, h / jnp.where(speed > 0, speed, 1.0), jnp.inf)
     return cfl * jnp.min(ratio)

@@ -1,7 +1,7 @@
 """Speed/accuracy trade study (issue 6): error against wall time for LP and SPH settings.
 
 A study is a list of settings per case. Each setting (method, particle count, CFL,
-precision, SPH neighbour count via eta, ...) is run **twice, identically**: the first run's
+precision, SPH neighbour count via eta, LP's via its search radius kappa in 2D, ...) is run **twice, identically**: the first run's
 wall time includes JIT compilation, the second hits the compile cache, so it is the run
 time without compilation; compile time = first - second. Error is measured on the second
 run's final state (the two are bit-identical).
@@ -134,7 +134,7 @@ def markdown_table(rows, targets=None, case="") -> str:
 
 def rows_table(rows) -> str:
     """Every row as a markdown table."""
-    lines = ["| method | setting | particles | SPH neighbours | error | run (s) | with compile (s) | steps |",
+    lines = ["| method | setting | particles | neighbours | error | run (s) | with compile (s) | steps |",
              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         err = f"{r['error']:.3g}" if _ok(r) else r["status"]
@@ -173,9 +173,15 @@ def method_label(s) -> str:
 
 
 def _neighbours(s, dim) -> float | None:
-    """Mean neighbour count within the SPH kernel support (lattice estimate)."""
+    """Mean neighbour count, a lattice estimate: within the SPH kernel support, or LP's
+    pairs within its search radius kappa local spacings (2D/3D: pi kappa^2 - 1,
+    4 pi kappa^3 / 3 - 1); None for LP in 1D (its stencil is the nearest neighbours)."""
     if s["solver"] != "sph":
-        return None
+        if dim == 1:
+            return None
+        from .pairs import KAPPA
+        k = s["options"].get("kappa") or KAPPA[dim]
+        return float(math.pi * k * k - 1 if dim == 2 else 4 / 3 * math.pi * k ** 3 - 1)
     from .sph import kernels
     ker = kernels.get(s["options"]["kernel"])
     eta = s["options"].get("eta", ker.eta)
@@ -305,6 +311,7 @@ def _gresho_quick():
 def _gresho_full():
     return [setting(m, n, cfl=0.4) for m in ("lp1", "lp2") for n in (16, 32, 64, 128)] + [
         setting("lp2", 64, cfl=c) for c in (0.2, 0.8)] + [
+        setting("lp2", 64, cfl=0.4, kappa=k) for k in (2.0, 3.0)] + [
         setting("lp2", n, cfl=0.4, precision="float32") for n in (32, 64)] + [
         setting("sph", n, cfl=0.3, switch=s) for n in (16, 32, 64) for s in (None, "balsara")] + [
         setting("sph", 32, cfl=0.3, kernel="quintic", switch="balsara"),
@@ -354,6 +361,7 @@ def _sedov_quick():
 def _sedov_full():
     return [setting(m, n, cfl=0.4) for m in ("lp1", "lp2") for n in (31, 41, 61, 81)] + [
         setting("lp2", 61, cfl=c) for c in (0.2, 0.8)] + [
+        setting("lp2", 61, cfl=0.4, kappa=k) for k in (2.0, 3.0)] + [
         setting("lp2", 61, cfl=0.4, precision="float32")] + [
         setting("sph", n, cfl=0.3, switch=s) for n in (31, 41, 61) for s in (None, "balsara")] + [
         setting("sph", 41, cfl=0.3, kernel="quintic")]
@@ -389,6 +397,7 @@ def _powder_quick():
 def _powder_full():
     return [setting(m, n, cfl=0.4) for m in ("lp1", "lp2") for n in (10, 14, 20, 28)] + [
         setting("lp2", 14, cfl=c) for c in (0.2, 0.8)] + [
+        setting("lp2", 14, cfl=0.4, kappa=k) for k in (2.0, 3.0)] + [
         setting("lp2", 14, cfl=0.4, precision="float32"), setting("sph", 14, cfl=0.3)]
 
 

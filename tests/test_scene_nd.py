@@ -53,6 +53,7 @@ def test_relative_beam_table_is_found_beside_the_scene(tmp_path, monkeypatch):
     ("scene.amplitude=0.02", "scene.amplitude"),
     ("gravity=-1", "gravity"),
     ("scene.n=4", "scene.n must be >= 8"),
+    ("numerics.kappa=1", "numerics.kappa"),
 ])
 def test_bad_scene_is_refused_naming_the_key(override, match):
     with pytest.raises(ConfigError, match=match):

@@ -102,6 +102,37 @@ def test_allocation_lists_as_wide_only_the_radii_the_cutoff_leaves_out():
     assert STEP_SLACK * r[~centre].max() <= nset.cutoff
 
 
+def test_stable_dt_over_the_step_pairs_equals_a_loop_over_all_particles():
+    """sweep.stable_dt reads the step's pair slots (sweep.step_pairs); its exact twin loops
+    over every particle pair: i's partners are the j with |d| < r_i and |d| <
+    STEP_SLACK min(r_i, r_j). Jittered positions, a hot cluster with twice the radii
+    (so the two conditions differ), random velocities."""
+    from lpjax.eos import PolytropicGas
+    from lpjax.pairs import STEP_SLACK
+    rng = np.random.default_rng(3)
+    x, vol, r, box = _lattice_pairs(n=14, jitter=0.3, seed=3)
+    xn = np.asarray(x)
+    V = np.where(np.linalg.norm(xn - 0.5, axis=1) < 0.2, 4.0, 1.0) * np.asarray(vol)
+    u = rng.normal(size=xn.shape)
+    P = rng.uniform(0.5, 2.0, len(V))
+    eos = PolytropicGas(1.4)
+    st = problems_nd.make_state(xn, 1.0 / V, u, P, V, "float64", eos)
+    nset, K = solver_nd._allocate(st, box)
+    dt = float(sweep.stable_dt(st, eos, sweep.step_pairs(st, neighbours.candidates(nset), K, box), 0.4, box))
+    rr = np.asarray(search_radius(st.volume, 2, box=box))
+    d = xn[None, :, :] - xn[:, None, :]
+    d -= np.round(d)  # minimum image in the unit box
+    dist = np.linalg.norm(d, axis=-1)
+    near = (dist < rr[:, None]) & (dist < STEP_SLACK * np.minimum(rr[:, None], rr[None, :]))
+    np.fill_diagonal(near, False)
+    du = np.linalg.norm(u[None, :, :] - u[:, None, :], axis=-1)
+    c = np.asarray(eos.sound_speed(st.P, st.V))
+    h = np.asarray(st.volume) ** 0.5
+    want = 0.4 * np.min(h / (c + np.max(np.where(near, du, 0.0), axis=1)))
+    assert np.any(near != ((dist < rr[:, None]) & ~np.eye(len(V), dtype=bool)))  # the radii differ
+    assert dt == pytest.approx(want, rel=1e-13)
+
+
 def test_pair_overflow_is_counted_not_dropped():
     x, vol, r, box = _lattice_pairs(n=16)
     nset = neighbours.allocate(x, r * 1.25, box=box, periodic=True)
@@ -271,17 +302,22 @@ def _amplitude(res, prob):
 
 def test_acoustic_wave_second_order_and_conservative():
     """A linear wave along x, one period: error ratio >= 4 per doubling at order 2 (second
-    order), mass exact, momentum and energy to round-off in the periodic box."""
+    order), mass exact, momentum and energy to round-off in the periodic box. With the
+    search radius at kappa = 2 local spacings (solver_nd.run's knob) a lattice particle has
+    exactly the 12 partners within STEP_SLACK 2 h (20 at the default 2.5), and the narrower
+    fit is more accurate at 16^2 (measured 0.022 against 0.031)."""
     errs = []
-    for n in (16, 32):
+    for n, kappa in ((16, None), (32, None), (16, 2.0)):
         prob = problems_nd.acoustic_wave_2d(n)
-        res = solver_nd.run(prob, 1.0 / prob.meta["c0"])
+        res = solver_nd.run(prob, 1.0 / prob.meta["c0"], kappa=kappa)
         errs.append(_amplitude(res, prob)[1])
         c = res.conservation
         assert abs(c["mass_rel_drift"]) == 0.0
         assert abs(c["energy_rel_drift"]) < 1e-13
         assert abs(c["momentum_x_rel_drift"]) < 1e-14 and abs(c["momentum_y_rel_drift"]) < 1e-14
+        assert res.diagnostics["max_pairs"] == (20 if kappa is None else 12)
     assert errs[1] < 0.02 and errs[0] / errs[1] > 4.0
+    assert errs[2] < errs[0]
 
 
 def test_central_gfd_blows_up_upwind_lp_stays_stable():
@@ -332,6 +368,9 @@ def test_bad_input_is_refused():
         solver_nd.run(prob, 0.1, limiter="superbee")
     with pytest.raises(ValueError, match="volume_closure"):
         solver_nd.run(prob, 0.1, volume_closure=-1)
+    for kappa in (1.0, float("nan"), "2"):
+        with pytest.raises(ValueError, match="kappa"):
+            solver_nd.run(prob, 0.1, kappa=kappa)
 
 
 def test_strang_sequence():
@@ -370,7 +409,7 @@ def test_traced_axes_step_equals_the_static_sweeps():
     nset, K = solver_nd._allocate(st, prob.box)
     cand = neighbours.candidates(nset)
     kw = dict(order=2, limiter="extremum", K=K, box=prob.box, surfaces=prob.surfaces, walls=prob.walls)
-    dt = 0.2 * float(sweep.stable_dt(st, eos, cand, 0.4, prob.box))
+    dt = 0.2 * float(sweep.stable_dt(st, eos, sweep.step_pairs(st, cand, K, prob.box), 0.4, prob.box))
 
     def static_twin(s, parity):
         s = sweep.kick(s, gravity, 0.5 * dt)
