@@ -173,7 +173,7 @@ class LPSolver(diffrax.AbstractSolver):
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         lo = jnp.asarray(st.nset.origin, new.x.dtype)
         hi = lo + jnp.asarray(st.nset.box, new.x.dtype)
-        overflow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > p.K)
+        overflow = (neighbours.overflowed(nset1) | (info.pair_count > p.K)
                     | (STEP_SLACK * jnp.max(r1) > st.nset.cutoff)
                     | jnp.any(new.x < lo) | jnp.any(new.x >= hi))
         fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)

@@ -172,9 +172,19 @@ def update(nset: NeighbourSet, x) -> NeighbourSet:
     return eqx.tree_at(lambda s: s.nbrs, nset, nset.nbrs.update(_shift(x, nset.origin, nset.periodic)))
 
 
+def overflowed(nset: NeighbourSet):
+    """A boolean array: a buffer of the set overflowed (the neighbour list's or the cell
+    list's). jax-md's ``did_buffer_overflow`` is its uint8 error code masked by both bits
+    (1: neighbour list, 2: cell list), not a bool; combined with bools by ``&`` it is
+    bitwise, and ``True & 2`` is 0: a cell-list overflow (a compressed region outgrowing
+    the cell capacity, whose dropped particles then miss their nearest pairs) went
+    unnoticed inside jit."""
+    return nset.nbrs.did_buffer_overflow != 0
+
+
 def check(nset: NeighbourSet, x=None, radius=None) -> None:
     """Host check after a chunk: raise NeighbourOverflow naming what outgrew its buffer."""
-    if bool(nset.nbrs.did_buffer_overflow):
+    if bool(overflowed(nset)):
         raise NeighbourOverflow("neighbour buffer overflowed (a particle has more neighbours "
                                 "than the capacity allocated): reallocate")
     if radius is not None and float(jnp.max(radius)) > nset.cutoff:

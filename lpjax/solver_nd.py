@@ -169,7 +169,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 
             new, info, nset1, dt, dE = jax.lax.cond(active, advance, hold, None)
             r1 = search_radius(new.volume, new.x.shape[1], kappa, box=box)
-            regrow = (nset1.nbrs.did_buffer_overflow | (info.pair_count > K)
+            regrow = (neighbours.overflowed(nset1) | (info.pair_count > K)
                       | (STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, r1)) > nset.cutoff))
             if box is None:
                 lo = jnp.asarray(nset.origin, new.x.dtype)
@@ -221,7 +221,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     ``volume_closure``: conjugate-gradient iterations that close the areas of the volume
     equation exactly (:func:`lpjax.geometry.close_exact`), so that the total volume of a
     periodic box is conserved; 0 (the default) uses the flux areas. An option under
-    study: it raises Noh's post-shock density from 6.2 to 9.1 and stops the quick Sedov
+    study: it raises Noh's post-shock density from 9.2 to 9.6 and stops the quick Sedov
     run (docs/verification.md, "2D shocks: the volume equation").
     ``kappa``: the search radius in local spacings, r_i = kappa Vol_i^(1/d)
     (:func:`lpjax.pairs.search_radius`), which sets the neighbour count (on a lattice about

@@ -299,8 +299,8 @@ def _cases_nd() -> list:
                        build=lambda n, p, s: problems_nd.noh(n, dim=2, precision=p), t_end=0.6,
                        error=_noh_error, measure="|post-shock density / 16 - 1|", bar=0.05,
                        methods=("lp2",), dim=2, n=24, expect="inaccurate",
-                       why="lpjax verify noh's bar. Known defect (issue 3): the post-shock density is 6 "
-                           "where it should be 16; n = 24 already takes minutes here"))
+                       why="lpjax verify noh's bar. Known defect (issue 3): the post-shock density is 9 "
+                           "where it should be 16; n = 24 takes minutes here"))
     for prec in ("float64", "float32"):
         out.append(Extreme("vacuum-disk" + ("-f32" if prec == "float32" else ""),
                            f"gas disk expanding into vacuum ({prec}), t = 0.1",

@@ -46,6 +46,23 @@ def test_overflow_is_reported_and_reallocation_fixes_it():
     neighbours.check(ns3, squeezed)
 
 
+def test_cell_list_overflow_is_seen_inside_jit():
+    # jax-md's did_buffer_overflow is a uint8 code (1: neighbour list, 2: cell list); as a
+    # traced flag combined with bools, `True & 2` is 0, and a cell-list overflow alone was
+    # missed by the solver's in-scan check (particles dropped from their cell lose pairs:
+    # the single-row Sod of tests/test_sweep.py stopped behind its shock)
+    x, h = _jittered(12, 2)
+    ns = neighbours.allocate(jnp.asarray(x), 1.6 * h)
+    x2 = np.array(x)
+    x2[:40] = x2[0] + 1e-3 * h * np.arange(40)[:, None]  # 40 particles in one cell
+    ns2 = jax.jit(neighbours.update)(ns, jnp.asarray(x2))
+    code = int(ns2.nbrs.error.code)
+    assert code & 2  # the cell list overflowed
+    flag = jax.jit(lambda s: jnp.asarray(True) & neighbours.overflowed(s))(ns2)
+    assert flag.dtype == jnp.bool_ and bool(flag)
+    assert not bool(neighbours.overflowed(ns))
+
+
 def test_radius_growth_and_leaving_the_box_are_reported():
     x, h = _jittered(12, 2)
     ns = neighbours.allocate(jnp.asarray(x), 1.5 * h)

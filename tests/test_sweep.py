@@ -226,11 +226,6 @@ def test_volume_closure_conserves_the_box_volume():
     assert abs(res.conservation["energy_rel_drift"]) < 1e-13
 
 
-@pytest.mark.xfail(strict=True, raises=NonPhysicalStateError, reason=(
-    "the single row is unstable: two runs that differ only in the order of their pair "
-    "slots after a reallocation (round-off) agree to 0 at t = 0.05, differ by 2e-6 in x at "
-    "t = 0.1 and one stops at t = 0.108 (particle 52, behind the shock); it passed before "
-    "the wide-particle fix of 2026-12-18 by the luck of its slot order (docs/method_nd.md)"))
 def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
     """A single row of particles between two walls, no free surfaces: every fit matrix G_i
     is rank one (all pairs on the line), so every particle but the two whose mirror ghosts
