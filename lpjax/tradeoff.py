@@ -1,9 +1,10 @@
 """Speed/accuracy trade study (issue 6): error against wall time for LP and SPH settings.
 
 A study is a list of settings per case. Each setting (method, particle count, CFL,
-precision, SPH neighbour count via eta, LP's via its search radius kappa in 2D, ...) is run **twice, identically**: the first run's
-wall time includes JIT compilation, the second hits the compile cache, so it is the run
-time without compilation; compile time = first - second. Error is measured on the second
+precision, SPH neighbour count via eta, LP's via its search radius kappa in 2D, ...) is
+run **twice, identically**: the first run's wall time includes JIT compilation, the second
+hits the compile cache, so it is the run time without compilation; compile time = first -
+second. Error is measured on the second
 run's final state (the two are bit-identical).
 
 Cases (:data:`CASES`): ``smooth-wave`` (1D simple wave, relative L2 of u against the
