@@ -45,7 +45,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import LPError, NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, search_radius
+from .pairs import STEP_SLACK, check_kappa, search_radius
 from .solver import check_numerics, normalize_limiter
 from .solver_nd import CUTOFF_MARGIN, FIELDS, _gravity
 from .state import Particles
@@ -114,7 +114,7 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     Returns:
         (Plan, the forward :class:`lpjax.solver_nd.ResultND`).
     """
-    from .solver_nd import check_kappa, run
+    from .solver_nd import run
 
     check_numerics(t_end, order, None, cfl)
     if problem.box is not None:

@@ -17,6 +17,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import jax.numpy as jnp
+import numpy as np
 
 from .eos import safe_sqrt
 from .neighbours import Candidates, minimum_image
@@ -25,6 +26,7 @@ STEP_SLACK = 1.1  # a step's pair set is found within 1.1 R_ij, then reweighted 
 
 # Search radius in local spacings (Vol^(1/d)): about 20 pairs in 2D, 33 in 3D on a lattice.
 KAPPA = {2: 2.5, 3: 2.0}
+KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few pairs for a linear fit
 
 
 class Pairs(NamedTuple):
@@ -51,6 +53,18 @@ def search_radius(volume, dim: int, kappa: float | None = None, box=None):
     if box is not None:
         r = jnp.minimum(r, PERIODIC_REACH * min(box) / STEP_SLACK)
     return r
+
+
+def check_kappa(kappa):
+    """The search radius in local spacings, checked: None (the default) or a finite number
+    >= KAPPA_MIN, returned as a float (a static argument of the compiled step)."""
+    if kappa is None:
+        return None
+    if isinstance(kappa, bool) or not isinstance(kappa, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(kappa) or kappa < KAPPA_MIN:
+        raise ValueError(f"kappa (search radius in local spacings) must be a number >= {KAPPA_MIN}; got {kappa!r}: "
+                         "with fewer, a lattice particle's one-sided stencils hold too few pairs for a fit")
+    return float(kappa)
 
 
 def wendland(q):

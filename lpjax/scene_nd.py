@@ -243,7 +243,7 @@ def check_numerics_and_output(out: Mapping) -> None:
     c = out["numerics"]["closure"]
     if isinstance(c, bool) or not isinstance(c, int) or c < 0:
         raise ConfigError(f"numerics.closure (Jacobi sweeps) must be an integer >= 0; got {c!r}")
-    from .solver_nd import check_kappa
+    from .pairs import check_kappa
     try:
         check_kappa(out["numerics"]["kappa"])
     except ValueError as exc:

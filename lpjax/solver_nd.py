@@ -26,7 +26,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, compact, search_radius
+from .pairs import STEP_SLACK, check_kappa, compact, search_radius
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
@@ -303,21 +303,6 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     diag["pulse_energy_in"] = energy_in
     return ResultND(state, eos, problem, float(t), steps, _conservation(init, final, (0.0, energy_in)), diag,
                     wall, snaps)
-
-
-KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few pairs for a linear fit
-
-
-def check_kappa(kappa):
-    """The search radius in local spacings, checked: None (the default) or a finite number
-    >= KAPPA_MIN, returned as a float (a static argument of the compiled step)."""
-    if kappa is None:
-        return None
-    if isinstance(kappa, bool) or not isinstance(kappa, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(kappa) or kappa < KAPPA_MIN:
-        raise ValueError(f"kappa (search radius in local spacings) must be a number >= {KAPPA_MIN}; got {kappa!r}: "
-                         "with fewer, a lattice particle's one-sided stencils hold too few pairs for a fit")
-    return float(kappa)
 
 
 def _totals(state, eos, gravity):

@@ -4,8 +4,7 @@ A study is a list of settings per case. Each setting (method, particle count, CF
 precision, SPH neighbour count via eta, LP's via its search radius kappa in 2D, ...) is
 run **twice, identically**: the first run's wall time includes JIT compilation, the second
 hits the compile cache, so it is the run time without compilation; compile time = first -
-second. Error is measured on the second
-run's final state (the two are bit-identical).
+second. Error is measured on the second run's final state (the two are bit-identical).
 
 Cases (:data:`CASES`): ``smooth-wave`` (1D simple wave, relative L2 of u against the
 characteristics solution), ``sod`` (1D, L1 density against :mod:`lpjax.riemann_exact`),
