@@ -75,6 +75,7 @@ class Plan(eqx.Module):
     gravity: tuple | None = eqx.field(static=True)
     forward_steps: int = eqx.field(static=True)
     kappa: float | None = eqx.field(static=True, default=None)
+    dissipation: str = eqx.field(static=True, default="axis")
 
 
 class LPState(eqx.Module):
@@ -97,7 +98,8 @@ class SolverState(eqx.Module):
 
 def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
          closure: int = CLOSURE_ITERS, step_margin: float = 1.25, pair_margin: float = 1.5,
-         capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None):
+         capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None,
+         dissipation: str = "axis"):
     """Run ``problem`` forward (:func:`lpjax.solver_nd.run`) and size a differentiated run.
 
     The forward run has no intermediate output times, so that its steps are the ones
@@ -106,10 +108,10 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     side; its cutoff covers the larger search radius of the two states (times
     CUTOFF_MARGIN); jax-md's buffer has ``capacity_multiplier``
     head room; K is ``pair_margin`` times the largest pair count and ``max_steps``
-    ``step_margin`` times the forward run's steps (plus 16). ``kappa``: the search radius
-    in local spacings, as :func:`lpjax.solver_nd.run`'s. A run with other parameters
-    (a gradient's neighbourhood, or a calibration's iterates) may need more; it says so
-    (:class:`CapacityError`) rather than drop anything.
+    ``step_margin`` times the forward run's steps (plus 16). ``kappa`` (the search radius
+    in local spacings) and ``dissipation``: as :func:`lpjax.solver_nd.run`'s. A run with
+    other parameters (a gradient's neighbourhood, or a calibration's iterates) may need
+    more; it says so (:class:`CapacityError`) rather than drop anything.
 
     Returns:
         (Plan, the forward :class:`lpjax.solver_nd.ResultND`).
@@ -128,7 +130,8 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
                          f"{step_margin}, {pair_margin}, {box_margin}")
     dim = problem.state.dim
     kappa = check_kappa(kappa)
-    fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure, kappa=kappa)
+    fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure, kappa=kappa,
+              dissipation=dissipation)
     x0, x1 = np.asarray(problem.state.x), np.asarray(fwd.state.x)
     lo, hi = np.minimum(x0.min(0), x1.min(0)), np.maximum(x0.max(0), x1.max(0))
     lo, hi = lo - box_margin * (hi - lo), hi + box_margin * (hi - lo)
@@ -139,7 +142,7 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     K = max(8, int(math.ceil(pair_margin * fwd.diagnostics["max_pairs"])) + 2)
     p = Plan(nset, K, int(math.ceil(step_margin * fwd.steps)) + 16, float(t_end), int(order),
              float(cfl), normalize_limiter(limiter), int(closure), None, bool(problem.surfaces),
-             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa)
+             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa, dissipation)
     return p, fwd
 
 
@@ -168,7 +171,7 @@ class LPSolver(diffrax.AbstractSolver):
                                order=p.order, limiter=p.limiter, K=p.K, box=None,
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
                                gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
-                               kappa=p.kappa)
+                               kappa=p.kappa, dissipation=p.dissipation)
         nset1 = neighbours.update(st.nset, new.x)
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         lo = jnp.asarray(st.nset.origin, new.x.dtype)

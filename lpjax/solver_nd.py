@@ -139,7 +139,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, ka
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
-              gravity=None, volume_closure=0, kappa=None):
+              gravity=None, volume_closure=0, kappa=None, dissipation="axis"):
     @jax.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
@@ -155,7 +155,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
-                                       kappa=kappa)
+                                       kappa=kappa, dissipation=dissipation)
                 dE = jnp.zeros((), t.dtype)
                 if pulse_dP is not None:  # only a problem with a pulse has a source term
                     new, dE = _deposit(new, eos, pulse_dP, pulse_tau, t, dt)
@@ -211,7 +211,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
-        volume_closure: int = 0, kappa: float | None = None) -> ResultND:
+        volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis") -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -226,8 +226,12 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     ``kappa``: the search radius in local spacings, r_i = kappa Vol_i^(1/d)
     (:func:`lpjax.pairs.search_radius`), which sets the neighbour count (on a lattice about
     pi kappa^2 - 1 pairs in 2D, 4 pi kappa^3 / 3 - 1 in 3D); None: ``pairs.KAPPA`` (2.5 in
-    2D, 2.0 in 3D).
+    2D, 2.0 in 3D). ``dissipation``: what each pair's Riemann problem dissipates, "axis"
+    (the default: the jump of the sweep's velocity component) or "normal" (only that
+    component of the pair's normal velocity jump, :func:`lpjax.sweep.normal_jump`; an
+    option under study: it brakes a vortex less, docs/verification.md, **gresho**).
     """
+    sweep.check_dissipation(dissipation)
     for name, v in (("closure", closure), ("volume_closure", volume_closure)):
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
             raise ValueError(f"{name} must be a non-negative number of iterations; got {v!r}")
@@ -260,7 +264,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
-                               gravity, int(volume_closure), kappa)
+                               gravity, int(volume_closure), kappa, dissipation)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein) = out
                 energy_in += float(ein)

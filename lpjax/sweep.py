@@ -120,8 +120,37 @@ def jump(pairs: Pairs, P):
     return jnp.any(pairs.mask & (big > JUMP_RATIO * small), axis=1)
 
 
-def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool = True):
-    """(P*, u* seen by i) of every pair at one ladder level; face_* (N, K, 2) = (u_a, P)."""
+DISSIPATIONS = ("axis", "normal")
+
+
+def check_dissipation(dissipation: str) -> str:
+    """The pair Riemann problem's dissipation, checked (:func:`normal_jump`)."""
+    if dissipation not in DISSIPATIONS:
+        raise ValueError(f"dissipation must be one of {', '.join(DISSIPATIONS)}; got {dissipation!r}")
+    return dissipation
+
+
+def normal_jump(pairs: Pairs, axis, delta):
+    """The sweep axis' component of a pair's normal velocity jump, ((u_i - u_j) . e) e_a,
+    e = d_ij / |d_ij|, (N, K); ``delta`` (N, K, d) is u_i - u_j at the pair's faces.
+
+    With ``dissipation="normal"`` a sweep's pair Riemann problem dissipates this jump, not
+    the whole jump of u_a. In a sweep along x a pair offset diagonally sees in u_x the
+    shear across it as well as its compression; the acoustic solver damps both at the rate
+    Z = rho c, so a vortex at low Mach number is braked at the sound speed (docs/verification.md,
+    **gresho**). The normal jump is the part a Riemann problem normal to the pair would see;
+    a rigid rotation has none. Over a Strang step the x and y sweeps dissipate
+    (delta . e)(e_x delta_x + e_y delta_y) = (delta . e)^2 >= 0 per pair; a single sweep
+    may not. For a pair along the axis (e = +-e_a) it is the jump of u_a, as in 1D. The
+    jump is antisymmetric in (i, j), so the fluxes stay conservative."""
+    dn = safe_sqrt(jnp.sum(pairs.d * pairs.d, axis=-1))  # empty slots (d = 0): no NaN gradient
+    e = pairs.d / jnp.where(dn > 0, dn, 1.0)[..., None]
+    return jnp.sum(delta * e, axis=-1) * component(e, axis)
+
+
+def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool = True, normal=None):
+    """(P*, u* seen by i) of every pair at one ladder level; face_* (N, K, 2) = (u_a, P).
+    ``normal``: :func:`normal_jump` of the pairs (None: the jump of u_a is dissipated)."""
     left_is_i = A > 0
     sel = lambda a, b: jnp.where(left_is_i, a, b)  # noqa: E731
     u_l, u_r = sel(face_i[..., 0], face_j[..., 0]), sel(face_j[..., 0], face_i[..., 0])
@@ -142,6 +171,12 @@ def _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, level: int, upwind: bool
         Z_l, Z_r = zmax, zmax
     if not upwind:  # central GFD fluxes, no upwinding: unstable (tests/test_sweep.py)
         return 0.5 * (P_l + P_r), 0.5 * (u_l + u_r)
+    if normal is not None:
+        # the left and right u_a moved apart to the normal jump, their impedance-weighted
+        # mean kept: P* then dissipates the normal jump only, u* is unchanged
+        zsum = Z_l + Z_r
+        shift = jnp.where(zsum > 0, (du - sel(normal, -normal)) / jnp.where(zsum > 0, zsum, 1.0), 0.0)
+        u_l, u_r = u_l - shift * Z_r, u_r + shift * Z_l
     f = acoustic.solve(u_l, P_l, Z_l, u_r, P_r, Z_r, floor)
     return f.P, sel(f.u_left, f.u_right)
 
@@ -171,9 +206,13 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
-          step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None):
+          step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
+          dissipation: str = "axis"):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
+    ``dissipation``: "axis" (the default) dissipates the jump of u_a in every pair's
+    Riemann problem, "normal" only the axis component of the normal jump
+    (:func:`normal_jump`).
     ``step_pairs``: the step's pair set (:func:`lpjax.pairs.refresh`); else found here.
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images.
     ``kappa``: search radius in local spacings (:func:`lpjax.pairs.search_radius`; None:
@@ -204,17 +243,29 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     F = jnp.stack([ua, P], axis=-1)
     F1_i = jnp.broadcast_to(F[:, None, :], pairs.d.shape[:2] + (2,))
     F1_j = F[pairs.j]
+    normal = normal1 = None
+    if dissipation == "normal":  # first order (and the ladder): the particles' velocities
+        normal1 = normal_jump(pairs, axis, state.u[:, None, :] - state.u[pairs.j])
     if order == 2:
         same = same_material(eos, pairs.j)  # two materials: the fits stay on their own side
         fit = pairs if same is None else pairs._replace(mask=pairs.mask & same)
-        g = limited_gradient(fit, geo, F, vol, limiter)  # (N, d, 2)
+        if dissipation == "normal":  # the velocity's other components reconstructed too
+            gx = limited_gradient(fit, geo, jnp.concatenate([F, state.u], axis=1), vol, limiter)
+            g, gu = gx[..., :2], gx[..., 2:]  # gu (N, d, d): d u_f / d x_b
+        else:
+            g = limited_gradient(fit, geo, F, vol, limiter)  # (N, d, 2)
         ga = component(g, axis, 1)  # (N, 2): d(u_a, P)/dx_a
         Fh = jnp.stack([ua - 0.5 * dt * V * ga[:, 1], P - 0.5 * dt * rho * c * c * ga[:, 0]], -1)
         half = 0.5 * pairs.d
         face_i = Fh[:, None, :] + jnp.einsum("nkb,nbf->nkf", half, g)
         face_j = Fh[pairs.j] - jnp.einsum("nkb,nkbf->nkf", half, g[pairs.j])
+        if dissipation == "normal":
+            du_face = (state.u[:, None, :] + jnp.einsum("nkb,nbf->nkf", half, gu)
+                       - state.u[pairs.j] + jnp.einsum("nkb,nkbf->nkf", half, gu[pairs.j]))
+            normal = normal_jump(pairs, axis, with_component(du_face, axis, face_i[..., 0] - face_j[..., 0]))
     else:
         face_i, face_j = F1_i, F1_j
+        normal = normal1
 
     m = state.m
     e = eos.internal_energy(P, V)
@@ -234,7 +285,7 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
             P1 = eos.cavitate(P1, V1).P
         return V1, u1, P1
 
-    Ps, us = _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, order, upwind)
+    Ps, us = _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, order, upwind, normal)
     V1, u1, P1 = update(Ps, us)
     level = jnp.full(N, order, jnp.int32)
     for lev in range(order - 1, -1, -1):
@@ -243,7 +294,7 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
         def redo(args, lev=lev, bad=bad):
             Ps, us, level = args
             pb = (bad[:, None] | bad[pairs.j]) & pairs.mask
-            Pl, ul = _pair_fluxes(pairs, A, F1_i, F1_j, rho, c, eos, lev)
+            Pl, ul = _pair_fluxes(pairs, A, F1_i, F1_j, rho, c, eos, lev, normal=normal1)
             Ps, us = jnp.where(pb, Pl, Ps), jnp.where(pb, ul, us)
             touched = jnp.any(pb, axis=1) | bad
             return Ps, us, jnp.where(touched, jnp.minimum(level, lev), level)
@@ -286,11 +337,12 @@ def kick(state: Particles, gravity, dt):
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
-         kappa: float | None = None):
+         kappa: float | None = None, dissipation: str = "axis"):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
     :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
+    ``dissipation``: "axis" or "normal", as in :func:`sweep`.
 
     ``gravity`` (a static vector, or None: no gravity term in the step) enters as half
     kicks before and after the sweeps (Strang splitting of the source), which is exact
@@ -309,7 +361,8 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     for axis, frac in traced_sequence(dim, parity):
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
-                        step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa)
+                        step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa,
+                        dissipation=dissipation)
         lvl = jnp.minimum(lvl, si.level)
         ill, surf = ill | si.ill, surf | si.surface
         cnt = jnp.maximum(cnt, si.pair_count.astype(jnp.int32))

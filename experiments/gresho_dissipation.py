@@ -1,0 +1,105 @@
+"""What brakes the Gresho vortex: the pair Riemann problem's dissipation and the closure.
+
+Runs the Gresho-Chan vortex (gamma 5/3, P0 = 5, periodic unit square; lpjax.problems_nd)
+with LP order 2 under variants of ``solver_nd.run``: the default (``dissipation="axis"``,
+20 closure sweeps), ``dissipation="normal"`` (lpjax.sweep.normal_jump), and each with the
+closure off. For each it records the L1 error of v_phi over the particles
+(lpjax.verify_nd.gresho_error), the total angular momentum about the centre against its
+initial value (the exact flow keeps it; pressure forces of an axisymmetric flow exert no
+torque), the binned v_phi profile, the relative spread of the volumes (the exact density
+is uniform) and the wall time. Diagnostic runs (short times, other P0 and CFL, central
+fluxes) come from ``--probe``.
+
+    python experiments/gresho_dissipation.py                 # the table (about 15 min, one core)
+    python experiments/gresho_dissipation.py --probe         # P0, CFL and central-flux probes
+
+Results: experiments/results/gresho_dissipation.json (docs/verification.md, **gresho**).
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+import lpjax
+from lpjax import exact_nd, problems_nd, solver_nd
+from lpjax.verify_nd import gresho_error
+
+VARIANTS = {"default": {}, "normal": {"dissipation": "normal"}, "closure-off": {"closure": 0},
+            "normal, closure-off": {"dissipation": "normal", "closure": 0}}
+
+
+def gresho(n, P0=5.0):
+    p = problems_nd.gresho_vortex(n)
+    if P0 == 5.0:
+        return p
+    x = np.asarray(p.state.x)
+    _, P = exact_nd.gresho_state(np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5), P0=P0)
+    st = problems_nd.make_state(x, np.ones(len(x)), np.asarray(p.state.u), P, 1.0 / n ** 2, "float64", p.eos)
+    return dataclasses.replace(p, state=st)
+
+
+def angular_momentum(s):
+    x, u = np.asarray(s.x, float) - 0.5, np.asarray(s.u, float)
+    return float(np.sum(np.asarray(s.m) * (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0])))
+
+
+def one(n, t, P0=5.0, **kw):
+    prob = gresho(n, P0)
+    w0 = time.perf_counter()
+    res = solver_nd.run(prob, t, **kw)
+    s = res.state
+    x, u = np.asarray(s.x, float) - 0.5, np.asarray(s.u, float)
+    r = np.hypot(x[:, 0], x[:, 1])
+    vphi = (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0]) / np.maximum(r, 1e-300)
+    exact, _ = exact_nd.gresho_state(r)
+    k = np.digitize(r, np.arange(0.0, 0.55, 0.05))
+    V = np.asarray(s.volume, float)
+    return {"n": n, "t": t, "P0": P0, "options": {k_: v for k_, v in kw.items()},
+            "l1_vphi": float(gresho_error(s)), "steps": int(res.steps),
+            "angular_momentum_ratio": angular_momentum(s) / angular_momentum(prob.state),
+            "volume_spread": float(V.std() / V.mean()), "total_volume": float(V.sum()),
+            "energy_rel_drift": float(res.conservation["energy_rel_drift"]),
+            "profile_r": [round(0.05 * b - 0.025, 3) for b in range(1, 11)],
+            "profile_vphi": [float(vphi[k == b].mean()) for b in range(1, 11)],
+            "profile_exact": [float(exact[k == b].mean()) for b in range(1, 11)],
+            "wall_s": time.perf_counter() - w0}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--probe", action="store_true", help="P0, CFL and central-flux probes at t = 0.05")
+    ap.add_argument("--out", default="experiments/results/gresho_dissipation.json")
+    a = ap.parse_args()
+    lpjax.set_precision("float64")
+    path = Path(a.out)
+    data = json.loads(path.read_text()) if path.exists() else {}
+    rows = []
+    if a.probe:
+        for n in (16, 32, 64):
+            for P0 in (5.0, 50.0):
+                rows.append(one(n, 0.05, P0))
+        for cfl in (0.1, 0.2, 0.8):
+            rows.append(one(32, 0.05, cfl=cfl))
+        rows.append(one(32, 0.05, upwind=False))
+        rows.append(one(32, 0.05, dissipation="normal"))
+    else:
+        for n, t in ((32, 0.5), (32, 1.0), (64, 1.0)):
+            for name, kw in VARIANTS.items():
+                rows.append({"variant": name, **one(n, t, **kw)})
+    for r in rows:
+        print(json.dumps({k: r[k] for k in ("variant", "n", "t", "P0", "options", "l1_vphi", "angular_momentum_ratio",
+                                            "volume_spread", "steps") if k in r}), flush=True)
+    data["probe" if a.probe else "table"] = {"rows": rows, "machine": platform.machine(),
+                                              "date": time.strftime("%Y-%m-%d %H:%M")}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1))
+
+
+if __name__ == "__main__":
+    main()
