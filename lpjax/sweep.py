@@ -230,7 +230,8 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     div = component(gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
-    A = close(pairs, A0, geo.surface | jump(pairs, state.P), closure) if closure else A0
+    at_jump = jump(pairs, state.P) if (closure or dissipation == "normal") else None
+    A = close(pairs, A0, geo.surface | at_jump, closure) if closure else A0
     Av = close_exact(pairs, A0, geo.surface, volume_closure) if volume_closure else A
     Ag = ghost_area(geo, axis)
     V, P = state.V, state.P
@@ -266,6 +267,11 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     else:
         face_i, face_j = F1_i, F1_j
         normal = normal1
+    if dissipation == "normal":  # a pair at a pressure jump (a shock) keeps the full jump of u_a
+        shock = at_jump[:, None] | at_jump[pairs.j]
+        full = face_i[..., 0] - face_j[..., 0]
+        normal = jnp.where(shock, full, normal)
+        normal1 = jnp.where(shock, F1_i[..., 0] - F1_j[..., 0], normal1)
 
     m = state.m
     e = eos.internal_energy(P, V)

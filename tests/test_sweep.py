@@ -459,8 +459,8 @@ def test_normal_dissipation_does_not_brake_a_vortex_at_first_order():
     """The Gresho vortex at 16^2, first order, t = 0.2. Axis dissipation damps the shear
     across diagonal pairs at the sound speed: the vortex loses angular momentum. Normal
     dissipation (dissipation="normal") dissipates only what a pair's normal Riemann
-    problem sees: measured loss 6x smaller, and a smaller L1 error of v_phi. Both conserve
-    mass, momentum and energy."""
+    problem sees. Measured: angular momentum -12.4% against -2.0%, L1 of v_phi 0.176
+    against 0.097. Both keep the energy to round-off."""
     from lpjax.verify_nd import gresho_error
 
     prob = problems_nd.gresho_vortex(16)
