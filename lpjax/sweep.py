@@ -41,6 +41,9 @@ telescopes, so the total volume of a periodic box is conserved to round-off, whi
 fluxes of u_a and E keep the areas of ``closure`` (the residual that orders particles
 behind a shock). 0, the default, uses the flux areas in the volume equation too.
 
+``dissipation="normal"`` (an option) makes a pair's Riemann problem dissipate only the
+axis component of its normal velocity jump (:func:`normal_jump`), except at pressure jumps.
+
 Only what the problem declares is compiled in: solid walls (:mod:`lpjax.walls`: mirror
 ghosts and one closing wall face per particle), gravity (half kicks around the sweeps),
 and the release of tension for materials that have ``cavitate`` (mercury below its
