@@ -54,6 +54,7 @@ def test_relative_beam_table_is_found_beside_the_scene(tmp_path, monkeypatch):
     ("gravity=-1", "gravity"),
     ("scene.n=4", "scene.n must be >= 8"),
     ("numerics.kappa=1", "numerics.kappa"),
+    ("numerics.dissipation=roe", "'numerics.dissipation': invalid value 'roe'; valid choices: axis, normal"),
 ])
 def test_bad_scene_is_refused_naming_the_key(override, match):
     with pytest.raises(ConfigError, match=match):
