@@ -10,7 +10,7 @@ torque), the binned v_phi profile, the relative spread of the volumes (the exact
 is uniform) and the wall time. Diagnostic runs (short times, other P0 and CFL, central
 fluxes) come from ``--probe``.
 
-    python experiments/gresho_dissipation.py                 # the table (about 15 min, one core)
+    python experiments/gresho_dissipation.py                 # the table (about 8 min, one core)
     python experiments/gresho_dissipation.py --probe         # P0, CFL and central-flux probes
 
 Results: experiments/results/gresho_dissipation.json (docs/verification.md, **gresho**).
