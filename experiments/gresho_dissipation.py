@@ -1,4 +1,5 @@
-"""What brakes the Gresho vortex: the pair Riemann problem's dissipation and the closure.
+"""What brakes the Gresho vortex: the pair Riemann problem's dissipation and the closure
+(and the Yee vortex over a longer run, ``--yee``).
 
 Runs the Gresho-Chan vortex (gamma 5/3, P0 = 5, periodic unit square; lpjax.problems_nd)
 with LP order 2 under variants of ``solver_nd.run``: the default (``dissipation="axis"``,
@@ -12,6 +13,7 @@ fluxes) come from ``--probe``.
 
     python experiments/gresho_dissipation.py                 # the table (about 8 min, one core)
     python experiments/gresho_dissipation.py --probe         # P0, CFL and central-flux probes
+    python experiments/gresho_dissipation.py --yee           # the Yee vortex to t = 5 (about 2 min)
 
 Results: experiments/results/gresho_dissipation.json (docs/verification.md, **gresho**).
 """
@@ -71,15 +73,38 @@ def one(n, t, P0=5.0, **kw):
             "wall_s": time.perf_counter() - w0}
 
 
+def yee(n, t, **kw):
+    """L1 density and velocity errors of the Yee vortex (lpjax.verify_nd.yee's norms)."""
+    w0 = time.perf_counter()
+    res = solver_nd.run(problems_nd.yee_vortex(n), t, **kw)
+    x = np.asarray(res.state.x) - 5.0
+    rho, ux, uy, _ = exact_nd.yee_state(x[:, 0], x[:, 1])
+    u = np.asarray(res.state.u)
+    return {"case": "yee", "n": n, "t": t, "options": dict(kw), "steps": int(res.steps),
+            "l1_density": float(np.mean(np.abs(np.asarray(res.state.rho) - rho))),
+            "l1_velocity": float(np.mean(np.hypot(u[:, 0] - ux, u[:, 1] - uy))),
+            "wall_s": time.perf_counter() - w0}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--probe", action="store_true", help="P0, CFL and central-flux probes at t = 0.05")
+    ap.add_argument("--yee", action="store_true", help="the Yee vortex to t = 5 under the same variants")
     ap.add_argument("--out", default="experiments/results/gresho_dissipation.json")
     a = ap.parse_args()
     lpjax.set_precision("float64")
     path = Path(a.out)
     data = json.loads(path.read_text()) if path.exists() else {}
     rows = []
+    if a.yee:
+        for name, kw in VARIANTS.items():
+            for n in (32, 64):
+                rows.append({"variant": name, **yee(n, 5.0, **kw)})
+        for r in rows:
+            print(json.dumps(r), flush=True)
+        data["yee"] = {"rows": rows, "machine": platform.machine(), "date": time.strftime("%Y-%m-%d %H:%M")}
+        path.write_text(json.dumps(data, indent=1))
+        return
     if a.probe:
         for n in (16, 32, 64):
             for P0 in (5.0, 50.0):
