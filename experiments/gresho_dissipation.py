@@ -14,6 +14,7 @@ fluxes) come from ``--probe``.
     python experiments/gresho_dissipation.py                 # the table (about 8 min, one core)
     python experiments/gresho_dissipation.py --probe         # P0, CFL and central-flux probes
     python experiments/gresho_dissipation.py --yee           # the Yee vortex to t = 5 (about 2 min)
+    python experiments/gresho_dissipation.py --best128       # normal, closure off at 128^2, t = 1 (11 min)
 
 Results: experiments/results/gresho_dissipation.json (docs/verification.md, **gresho**).
 """
@@ -89,6 +90,7 @@ def yee(n, t, **kw):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--probe", action="store_true", help="P0, CFL and central-flux probes at t = 0.05")
+    ap.add_argument("--best128", action="store_true", help="normal dissipation, closure off, 128^2, t = 1")
     ap.add_argument("--yee", action="store_true", help="the Yee vortex to t = 5 under the same variants")
     ap.add_argument("--out", default="experiments/results/gresho_dissipation.json")
     a = ap.parse_args()
@@ -96,6 +98,12 @@ def main():
     path = Path(a.out)
     data = json.loads(path.read_text()) if path.exists() else {}
     rows = []
+    if a.best128:
+        r = {"variant": "normal, closure-off", **one(128, 1.0, dissipation="normal", closure=0)}
+        print(json.dumps({k: r[k] for k in ("n", "t", "options", "l1_vphi", "angular_momentum_ratio")}), flush=True)
+        data["best_128"] = {"rows": [r], "machine": platform.machine(), "date": time.strftime("%Y-%m-%d %H:%M")}
+        path.write_text(json.dumps(data, indent=1))
+        return
     if a.yee:
         for name, kw in VARIANTS.items():
             for n in (32, 64):
