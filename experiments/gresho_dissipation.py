@@ -21,7 +21,6 @@ Results: experiments/results/gresho_dissipation.json (docs/verification.md, **gr
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import platform
 import time
@@ -31,41 +30,24 @@ import numpy as np
 
 import lpjax
 from lpjax import exact_nd, problems_nd, solver_nd
-from lpjax.verify_nd import gresho_error
+from lpjax.verify_nd import gresho_angular_momentum, gresho_error, gresho_vphi, yee_errors
 
 VARIANTS = {"default": {}, "normal": {"dissipation": "normal"}, "closure-off": {"closure": 0},
             "normal, closure-off": {"dissipation": "normal", "closure": 0}}
 
 
-def gresho(n, P0=5.0):
-    p = problems_nd.gresho_vortex(n)
-    if P0 == 5.0:
-        return p
-    x = np.asarray(p.state.x)
-    _, P = exact_nd.gresho_state(np.hypot(x[:, 0] - 0.5, x[:, 1] - 0.5), P0=P0)
-    st = problems_nd.make_state(x, np.ones(len(x)), np.asarray(p.state.u), P, 1.0 / n ** 2, "float64", p.eos)
-    return dataclasses.replace(p, state=st)
-
-
-def angular_momentum(s):
-    x, u = np.asarray(s.x, float) - 0.5, np.asarray(s.u, float)
-    return float(np.sum(np.asarray(s.m) * (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0])))
-
-
 def one(n, t, P0=5.0, **kw):
-    prob = gresho(n, P0)
+    prob = problems_nd.gresho_vortex(n, P0=P0)
     w0 = time.perf_counter()
     res = solver_nd.run(prob, t, **kw)
     s = res.state
-    x, u = np.asarray(s.x, float) - 0.5, np.asarray(s.u, float)
-    r = np.hypot(x[:, 0], x[:, 1])
-    vphi = (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0]) / np.maximum(r, 1e-300)
+    r, vphi = gresho_vphi(s)
     exact, _ = exact_nd.gresho_state(r)
     k = np.digitize(r, np.arange(0.0, 0.55, 0.05))
     V = np.asarray(s.volume, float)
     return {"n": n, "t": t, "P0": P0, "options": {k_: v for k_, v in kw.items()},
             "l1_vphi": float(gresho_error(s)), "steps": int(res.steps),
-            "angular_momentum_ratio": angular_momentum(s) / angular_momentum(prob.state),
+            "angular_momentum_ratio": gresho_angular_momentum(s) / gresho_angular_momentum(prob.state),
             "volume_spread": float(V.std() / V.mean()), "total_volume": float(V.sum()),
             "energy_rel_drift": float(res.conservation["energy_rel_drift"]),
             "profile_r": [round(0.05 * b - 0.025, 3) for b in range(1, 11)],
@@ -78,13 +60,9 @@ def yee(n, t, **kw):
     """L1 density and velocity errors of the Yee vortex (lpjax.verify_nd.yee's norms)."""
     w0 = time.perf_counter()
     res = solver_nd.run(problems_nd.yee_vortex(n), t, **kw)
-    x = np.asarray(res.state.x) - 5.0
-    rho, ux, uy, _ = exact_nd.yee_state(x[:, 0], x[:, 1])
-    u = np.asarray(res.state.u)
+    e_rho, e_u = yee_errors(res.state)
     return {"case": "yee", "n": n, "t": t, "options": dict(kw), "steps": int(res.steps),
-            "l1_density": float(np.mean(np.abs(np.asarray(res.state.rho) - rho))),
-            "l1_velocity": float(np.mean(np.hypot(u[:, 0] - ux, u[:, 1] - uy))),
-            "wall_s": time.perf_counter() - w0}
+            "l1_density": e_rho, "l1_velocity": e_u, "wall_s": time.perf_counter() - w0}
 
 
 def main():

@@ -74,14 +74,15 @@ def yee_vortex(n=32, *, gamma=1.4, beta=5.0, half_width=5.0, precision="float64"
                      meta={"gamma": gamma, "beta": beta, "centre": (L, L), "shift": L})
 
 
-def gresho_vortex(n=32, *, gamma=5.0 / 3.0, precision="float64"):
+def gresho_vortex(n=32, *, gamma=5.0 / 3.0, P0=5.0, precision="float64"):
     """The Gresho-Chan vortex in the periodic unit square, centre (0.5, 0.5), rho = 1,
-    P0 = 5 (exact_nd.gresho_state), gamma 5/3 as PyClaw's comparison run."""
+    background pressure P0 (5, Liska & Wendroff's; exact_nd.gresho_state), gamma 5/3 as
+    PyClaw's comparison run. v_phi does not depend on P0; the Mach number does."""
     n = _n(n)
     x, h = lattice((n, n), (0, 0), (1, 1))
     dx, dy = x[:, 0] - 0.5, x[:, 1] - 0.5
     r = np.hypot(dx, dy)
-    vphi, P = exact_nd.gresho_state(r, gamma=gamma)
+    vphi, P = exact_nd.gresho_state(r, gamma=gamma, P0=P0)
     rs = np.where(r > 0, r, 1.0)
     u = np.stack([-vphi * dy / rs, vphi * dx / rs], 1)
     eos = PolytropicGas(gamma)

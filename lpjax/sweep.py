@@ -248,8 +248,14 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     F1_i = jnp.broadcast_to(F[:, None, :], pairs.d.shape[:2] + (2,))
     F1_j = F[pairs.j]
     normal = normal1 = None
-    if dissipation == "normal":  # first order (and the ladder): the particles' velocities
-        normal1 = normal_jump(pairs, axis, state.u[:, None, :] - state.u[pairs.j])
+    if dissipation == "normal":
+        # a pair at a pressure jump (a shock) keeps the full jump of u_a, delta's axis component
+        shock = at_jump[:, None] | at_jump[pairs.j]
+
+        def dissipated(delta):
+            return jnp.where(shock, component(delta, axis), normal_jump(pairs, axis, delta))
+
+        normal1 = dissipated(state.u[:, None, :] - state.u[pairs.j])  # first order and the ladder
     if order == 2:
         same = same_material(eos, pairs.j)  # two materials: the fits stay on their own side
         fit = pairs if same is None else pairs._replace(mask=pairs.mask & same)
@@ -266,15 +272,10 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
         if dissipation == "normal":
             du_face = (state.u[:, None, :] + jnp.einsum("nkb,nbf->nkf", half, gu)
                        - state.u[pairs.j] + jnp.einsum("nkb,nkbf->nkf", half, gu[pairs.j]))
-            normal = normal_jump(pairs, axis, with_component(du_face, axis, face_i[..., 0] - face_j[..., 0]))
+            normal = dissipated(with_component(du_face, axis, face_i[..., 0] - face_j[..., 0]))
     else:
         face_i, face_j = F1_i, F1_j
         normal = normal1
-    if dissipation == "normal":  # a pair at a pressure jump (a shock) keeps the full jump of u_a
-        shock = at_jump[:, None] | at_jump[pairs.j]
-        full = face_i[..., 0] - face_j[..., 0]
-        normal = jnp.where(shock, full, normal)
-        normal1 = jnp.where(shock, F1_i[..., 0] - F1_j[..., 0], normal1)
 
     m = state.m
     e = eos.internal_energy(P, V)

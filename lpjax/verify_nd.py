@@ -39,11 +39,9 @@ def yee(ns=(32, 64, 128), t_end=1.0, out=None):
     for n in ns:
         prob = problems_nd.yee_vortex(n)
         res = solver_nd.run(prob, t_end)
-        x = np.asarray(res.state.x) - 5.0
-        rho, ux, uy, _ = exact_nd.yee_state(x[:, 0], x[:, 1])
-        u = np.asarray(res.state.u)
-        e_rho.append(float(np.mean(np.abs(np.asarray(res.state.rho) - rho))))
-        e_u.append(float(np.mean(np.hypot(u[:, 0] - ux, u[:, 1] - uy))))
+        er, eu = yee_errors(res.state)
+        e_rho.append(er)
+        e_u.append(eu)
         info.append({"steps": res.steps, "wall_s": res.wall_time,
                      "energy_rel_drift": res.conservation["energy_rel_drift"]})
     from .verify import fitted_order  # here: verify imports this module at its end
@@ -115,6 +113,22 @@ def gresho_vphi(state):
     r = np.hypot(d[:, 0], d[:, 1])
     u = np.asarray(state.u, float)
     return r, (-u[:, 0] * d[:, 1] + u[:, 1] * d[:, 0]) / np.where(r > 0, r, 1.0)
+
+
+def yee_errors(state):
+    """(L1 density, L1 |u - u_exact|) over the particles of the Yee vortex, centre (5, 5)."""
+    x = np.asarray(state.x) - 5.0
+    rho, ux, uy, _ = exact_nd.yee_state(x[:, 0], x[:, 1])
+    u = np.asarray(state.u)
+    return (float(np.mean(np.abs(np.asarray(state.rho) - rho))),
+            float(np.mean(np.hypot(u[:, 0] - ux, u[:, 1] - uy))))
+
+
+def gresho_angular_momentum(state) -> float:
+    """Total angular momentum sum_i m_i (d_i x u_i) about the Gresho vortex's centre; the
+    exact flow keeps it (an axisymmetric pressure exerts no torque)."""
+    d, u = np.asarray(state.x, float) - 0.5, np.asarray(state.u, float)
+    return float(np.sum(np.asarray(state.m) * (d[:, 0] * u[:, 1] - d[:, 1] * u[:, 0])))
 
 
 def gresho_error(state) -> float:

@@ -461,18 +461,13 @@ def test_normal_dissipation_does_not_brake_a_vortex_at_first_order():
     dissipation (dissipation="normal") dissipates only what a pair's normal Riemann
     problem sees. Measured: angular momentum -12.4% against -2.0%, L1 of v_phi 0.176
     against 0.097. Both keep the energy to round-off."""
-    from lpjax.verify_nd import gresho_error
+    from lpjax.verify_nd import gresho_angular_momentum, gresho_error
 
     prob = problems_nd.gresho_vortex(16)
-
-    def ang(s):
-        x, u = np.asarray(s.x) - 0.5, np.asarray(s.u)
-        return float(np.sum(np.asarray(s.m) * (x[:, 0] * u[:, 1] - x[:, 1] * u[:, 0])))
-
-    L0, out = ang(prob.state), {}
+    L0, out = gresho_angular_momentum(prob.state), {}
     for d in ("axis", "normal"):
         res = solver_nd.run(prob, 0.2, order=1, dissipation=d)
-        out[d] = (ang(res.state) / L0 - 1.0, gresho_error(res.state))
+        out[d] = (gresho_angular_momentum(res.state) / L0 - 1.0, gresho_error(res.state))
         assert abs(res.conservation["energy_rel_drift"]) < 1e-13
     loss_axis, loss_normal = -out["axis"][0], -out["normal"][0]
     assert loss_axis > 0.05
