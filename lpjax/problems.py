@@ -41,21 +41,33 @@ def _concrete(v):
         return None
 
 
+def _offending(c, ok) -> str:
+    """What a check found: the value itself, or for an array the first offending entry,
+    its index and how many offend (not the whole array)."""
+    c, ok = np.asarray(c), np.asarray(ok)
+    if c.size <= 1:
+        return f"{c.reshape(-1)[0] if c.size else c}"
+    bad = np.argwhere(~ok)
+    i = tuple(int(k) for k in bad[0])
+    where = i[0] if len(i) == 1 else i
+    return f"{c[i]} at index {where} ({len(bad)} of {ok.size} entries)"
+
+
 def check_state(name: str, rho, u, P, eos=None):
     """Raise ValueError naming a non-physical or non-finite primitive state."""
     for q, v in (("density", rho), ("velocity", u), ("pressure", P)):
         c = _concrete(v)
         if c is not None and not np.all(np.isfinite(c)):
-            raise ValueError(f"{name}: {q} must be finite; got {c}")
+            raise ValueError(f"{name}: {q} must be finite; got {_offending(c, np.isfinite(c))}")
     r = _concrete(rho)
     if r is not None and not np.all(r > 0):
-        raise ValueError(f"{name}: density must be > 0; got {r}")
+        raise ValueError(f"{name}: density must be > 0; got {_offending(r, r > 0)}")
     p = _concrete(P)
     fl = None if eos is None else _concrete(eos.pressure_floor)
     floor = 0.0 if fl is None else float(np.min(fl))
     if p is not None and not np.all(p > floor):
         what = "> 0" if floor == 0.0 else f"> {floor:g} (the EOS floor)"
-        raise ValueError(f"{name}: pressure must be {what}; got {p}")
+        raise ValueError(f"{name}: pressure must be {what}; got {_offending(p, p > floor)}")
 
 
 def _check_n(n):
