@@ -259,9 +259,10 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     if order == 2:
         same = same_material(eos, pairs.j)  # two materials: the fits stay on their own side
         fit = pairs if same is None else pairs._replace(mask=pairs.mask & same)
-        if dissipation == "normal":  # the velocity's other components reconstructed too
-            gx = limited_gradient(fit, geo, jnp.concatenate([F, state.u], axis=1), vol, limiter)
-            g, gu = gx[..., :2], gx[..., 2:]  # gu (N, d, d): d u_f / d x_b
+        if dissipation == "normal":  # every velocity component reconstructed, u_a among them
+            gx = limited_gradient(fit, geo, jnp.concatenate([P[:, None], state.u], axis=1), vol, limiter)
+            gu = gx[..., 1:]  # (N, d, d): d u_f / d x_b
+            g = jnp.stack([component(gu, axis), gx[..., 0]], axis=-1)
         else:
             g = limited_gradient(fit, geo, F, vol, limiter)  # (N, d, 2)
         ga = component(g, axis, 1)  # (N, 2): d(u_a, P)/dx_a
