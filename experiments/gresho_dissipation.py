@@ -15,6 +15,7 @@ fluxes) come from ``--probe``.
     python experiments/gresho_dissipation.py --probe         # P0, CFL and central-flux probes
     python experiments/gresho_dissipation.py --yee           # the Yee vortex to t = 5 (about 2 min)
     python experiments/gresho_dissipation.py --best128       # normal, closure off at 128^2, t = 1 (11 min)
+    python experiments/gresho_dissipation.py --shocks        # 2D Sod (n = 50), Sedov 41^2, Noh 24, normal (8 min)
 
 Results: experiments/results/gresho_dissipation.json (docs/verification.md, **gresho**).
 """
@@ -68,6 +69,8 @@ def yee(n, t, **kw):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--probe", action="store_true", help="P0, CFL and central-flux probes at t = 0.05")
+    ap.add_argument("--shocks", action="store_true",
+                    help="the quick 2D Sod, Sedov and Noh verification cases with dissipation='normal'")
     ap.add_argument("--best128", action="store_true", help="normal dissipation, closure off, 128^2, t = 1")
     ap.add_argument("--yee", action="store_true", help="the Yee vortex to t = 5 under the same variants")
     ap.add_argument("--out", default="experiments/results/gresho_dissipation.json")
@@ -76,6 +79,16 @@ def main():
     path = Path(a.out)
     data = json.loads(path.read_text()) if path.exists() else {}
     rows = []
+    if a.shocks:
+        from lpjax import verify_nd
+        for case in (verify_nd.sod_2d(n=50, dissipation="normal"), verify_nd.sedov(n=41, dissipation="normal"),
+                     verify_nd.noh(n=24, dissipation="normal")):
+            case.pop("diagnostics", None)
+            rows.append(case)
+            print(json.dumps(case, default=str), flush=True)
+        data["shocks_normal"] = {"rows": rows, "machine": platform.machine(), "date": time.strftime("%Y-%m-%d %H:%M")}
+        path.write_text(json.dumps(data, indent=1, default=str))
+        return
     if a.best128:
         r = {"variant": "normal, closure-off", **one(128, 1.0, dissipation="normal", closure=0)}
         print(json.dumps({k: r[k] for k in ("n", "t", "options", "l1_vphi", "angular_momentum_ratio")}), flush=True)

@@ -2,7 +2,10 @@
 
 Each case runs the default 2D/3D scheme (:mod:`lpjax.sweep`: conservative pair fluxes,
 order 2, limiter "extremum", CFL 0.4), writes a PNG, and returns a JSON-able dict with the
-measured numbers, the bar it is held to, and ``passed``. Exact references come from
+measured numbers, the bar it is held to, and ``passed``. The vortex and shock cases
+(``yee``, ``sod_2d``, ``sedov``, ``noh``, ``gresho``) pass ``**options`` on to
+:func:`lpjax.solver_nd.run` (for instance ``dissipation="normal"``, ``closure=0``), so a
+variant is measured by the same code and norm. Exact references come from
 :mod:`lpjax.exact_nd` and :mod:`lpjax.riemann_exact`.
 """
 from __future__ import annotations
@@ -31,14 +34,14 @@ def _scatter_plot(path, title, r, y, r_ex=None, y_ex=None, ylabel=""):
     plt.close(fig)
 
 
-def yee(ns=(32, 64, 128), t_end=1.0, out=None):
+def yee(ns=(32, 64, 128), t_end=1.0, out=None, **options):
     """Yee isentropic vortex (gamma 1.4, beta 5, stationary, periodic [0, 10)^2): L1 errors
     of density and velocity magnitude over the particles at t_end. Bar: order >= 1.8 in
     density and in velocity (the issue's bar)."""
     e_rho, e_u, info = [], [], []
     for n in ns:
         prob = problems_nd.yee_vortex(n)
-        res = solver_nd.run(prob, t_end)
+        res = solver_nd.run(prob, t_end, **options)
         er, eu = yee_errors(res.state)
         e_rho.append(er)
         e_u.append(eu)
@@ -58,7 +61,7 @@ def yee(ns=(32, 64, 128), t_end=1.0, out=None):
             "runs": info, "bar": "order >= 1.8 in density and velocity"}
 
 
-def sod_2d(n=100, out=None):
+def sod_2d(n=100, out=None, **options):
     """2D Sod at t = 0.2 along x and along the lattice diagonal: L1 density error against
     the exact 1D solution on [0, 1] (the 1D default gives 1.20e-3 at 400 particles, 4.84e-3
     at 100). Bar: L1 <= 1e-2 both ways, and the two within a factor 1.5 (isotropy)."""
@@ -66,7 +69,7 @@ def sod_2d(n=100, out=None):
     outd = {}
     for diag in (False, True):
         prob = problems_nd.sod_2d(n, diagonal=diag)
-        res = solver_nd.run(prob, 0.2)
+        res = solver_nd.run(prob, 0.2, **options)
         x = np.asarray(res.state.x[:, 0]) / prob.meta["scale"]
         sel = (x > 0) & (x < 1)
         rho = np.asarray(res.state.rho)
@@ -82,11 +85,11 @@ def sod_2d(n=100, out=None):
             "n": n, **outd, "bar": "L1 <= 1e-2 along x and along the diagonal, ratio <= 1.5"}
 
 
-def sedov(n=61, dim=2, t_end=0.5, out=None):
+def sedov(n=61, dim=2, t_end=0.5, out=None, **options):
     """Sedov blast (gamma 1.4, E = 1, rho0 = 1): shock radius, taken where the binned
     density peaks, against the self-similar R(t) (exact_nd.sedov_shock_radius). Bar: 2%."""
     prob = problems_nd.sedov(n, dim=dim)
-    res = solver_nd.run(prob, t_end)
+    res = solver_nd.run(prob, t_end, **options)
     L = 1.2
     r = np.linalg.norm(np.asarray(res.state.x) - L, axis=1)
     rho = np.asarray(res.state.rho)
@@ -144,11 +147,11 @@ def noh_post_shock_density(state) -> float:
     return float(np.median(rho[(r > 0.08) & (r < 0.16)]))
 
 
-def noh(n=40, t_end=0.6, out=None):
+def noh(n=40, t_end=0.6, out=None, **options):
     """Noh 2D (gamma 5/3, u0 = 1): post-shock density against the exact 16, shock at
     r = 0.2 at t = 0.6; the wall-heating dip is the density deficit near the centre."""
     prob = problems_nd.noh(n, dim=2)
-    res = solver_nd.run(prob, t_end)
+    res = solver_nd.run(prob, t_end, **options)
     r = np.linalg.norm(np.asarray(res.state.x), axis=1)
     rho = np.asarray(res.state.rho)
     plateau = noh_post_shock_density(res.state)
@@ -189,7 +192,7 @@ def vacuum_disk(ns=(16, 32), dim=2, t_end=0.1, out=None):
             "bar": "mass exact, energy to 1e-10, front speed rising towards 2c/(gamma-1) with resolution"}
 
 
-def gresho(ns=(32, 64, 128), t_end=1.0, out=None):
+def gresho(ns=(32, 64, 128), t_end=1.0, out=None, **options):
     """Gresho-Chan vortex (gamma 5/3, rho = 1, P0 = 5, periodic unit square): L1 error of
     v_phi over all particles (mean |v_phi - v_phi,exact|, the norm of PyClaw's reference
     run) at t_end. Bar (the issue's aim): below PyClaw's unsplit second-order scheme at
@@ -198,7 +201,7 @@ def gresho(ns=(32, 64, 128), t_end=1.0, out=None):
     errs, info = [], []
     for n in ns:
         prob = problems_nd.gresho_vortex(n)
-        res = solver_nd.run(prob, t_end)
+        res = solver_nd.run(prob, t_end, **options)
         r, vphi = gresho_vphi(res.state)
         errs.append(gresho_error(res.state))
         info.append({"n": n, "steps": res.steps, "wall_s": res.wall_time,
