@@ -6,6 +6,7 @@ a particle-based upwind scheme, first and second order, with a limiter and no ar
 viscosity. Importing lpjax changes no JAX setting: call :func:`set_precision`.
 """
 from .boundary import Boundary
+from .caches import clear_caches
 from .eos import PolytropicGas, StiffenedGas
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .precision import set_precision
@@ -16,7 +17,7 @@ from .state import Particles, totals
 __version__ = "0.1.0"
 
 __all__ = [
-    "Boundary", "PolytropicGas", "StiffenedGas", "NonFiniteStateError", "NonPhysicalStateError",
+    "Boundary", "clear_caches", "PolytropicGas", "StiffenedGas", "NonFiniteStateError", "NonPhysicalStateError",
     "set_precision", "Problem", "acoustic_wave", "riemann_problem", "vacuum_column", "Result",
     "rollout", "run", "Particles", "totals",
 ]

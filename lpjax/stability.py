@@ -393,11 +393,11 @@ def _describe(e: Exception) -> str:
 
 
 def run_all(*, quick: bool = False, cases=None, echo: bool = False) -> list:
-    from .tradeoff import clear_compile_caches
+    from .caches import clear_caches
 
     rows = []
     for name in (cases or CASES):
-        clear_compile_caches()  # compiled steps pile up over ~40 runs (LLVM ran out of memory)
+        clear_caches()  # compiled steps pile up over ~40 runs (memory mappings, lpjax.caches)
         case = CASES[name]
         for method in case.methods:
             r = run_row(case, method, quick=quick)

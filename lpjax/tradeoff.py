@@ -30,6 +30,7 @@ from typing import Callable
 import numpy as np
 
 from . import precision as _precision
+from .caches import clear_caches
 
 __all__ = ["CASES", "Case", "setting", "pareto_front", "cheapest_table", "run_setting", "run_study",
            "write_outputs", "run_case", "markdown_table"]
@@ -452,20 +453,6 @@ def _run_once(case: Case, s, prob, t_end, max_steps=200_000):
     return run_method(s["solver"], prob, t_end, cfl=cfl, max_steps=max_steps, **s["options"])
 
 
-def clear_compile_caches() -> None:
-    """Drop every compiled step (JAX's caches and lpjax's cached step builders), so the next
-    run compiles from scratch: "with compile" then means the same for every setting."""
-    import importlib
-
-    import jax
-
-    from . import solver, solver_nd
-    sph_run = importlib.import_module("lpjax.sph.run")  # the module (lpjax.sph.run is also a function)
-    for fn in (solver._chunk_fn, solver_nd._chunk_fn, sph_run._fns):
-        fn.cache_clear()
-    jax.clear_caches()
-
-
 def run_setting(case: Case | str, s, *, quick=True, context=None, repeat: bool = True,
                 cold: bool = True) -> dict:
     """Run one setting (twice when ``repeat``) and return its row. ``cold``: clear the
@@ -486,7 +473,7 @@ def run_setting(case: Case | str, s, *, quick=True, context=None, repeat: bool =
         prob = build()
         row["particles"] = int(prob.state.n)
         if cold:
-            clear_compile_caches()
+            clear_caches()
         t0 = time.perf_counter()
         res = _run_once(case, s, prob, t_end)
         row["wall_first_s"] = time.perf_counter() - t0
