@@ -34,6 +34,8 @@ from typing import NamedTuple
 
 from jax_md import partition, space
 
+from . import dense_list
+
 
 class NeighbourOverflow(RuntimeError):
     """A fixed-capacity neighbour buffer overflowed, or radii / positions outgrew it."""
@@ -158,6 +160,10 @@ def _list_fn(periodic, boxv, cutoff, dr_threshold, capacity_multiplier, dtype):
     is not compiled again (a new function object would be a new static argument)."""
     L = jnp.asarray(boxv, dtype)
     displacement = space.periodic(L)[0] if periodic else space.free()[0]
+    if dense_list.has_cells(L, cutoff, dr_threshold):
+        # jax-md's Dense list, built one neighbouring cell at a time (the same list; the
+        # one-piece build held 14 GB in 3D at 1e5 particles: lpjax.dense_list)
+        return dense_list.neighbor_list(displacement, L, cutoff, dr_threshold, capacity_multiplier)
     return partition.neighbor_list(displacement, L, cutoff, dr_threshold=dr_threshold,
                                    capacity_multiplier=capacity_multiplier, format=partition.Dense,
                                    disable_cell_list=False)

@@ -33,6 +33,46 @@ def test_cell_list_finds_every_pair_that_all_pairs_finds(dim, periodic):
         assert want <= got, f"particle {i} misses {want - got}"
 
 
+@pytest.mark.parametrize("dim,periodic", [(2, False), (2, True), (3, False), (3, True)])
+def test_cell_by_cell_list_is_jax_mds_dense_list_index_for_index(dim, periodic):
+    """lpjax.dense_list builds jax-md's Dense list one neighbouring cell at a time (the
+    one-piece build held 14 GB in 3D at 1e5). The slow twin is jax-md's own list: equal at
+    allocation, after an update that must rebuild, after one within the skin (kept), and
+    after a squeeze that overflows both buffers (the same error bits)."""
+    from jax_md import partition, space
+
+    from lpjax import dense_list
+
+    x, h = _jittered(14 if dim == 2 else 8, dim)
+    x = jnp.asarray(x)
+    L = jnp.ones(dim)
+    disp = space.periodic(L)[0] if periodic else space.free()[0]
+    cutoff, skin = 2.1 * h, 0.5 * h
+    ref = partition.neighbor_list(disp, L, cutoff, dr_threshold=skin, capacity_multiplier=1.5,
+                                  format=partition.Dense)
+    new = dense_list.neighbor_list(disp, L, cutoff, skin, 1.5)
+    a, b = ref.allocate(x), new.allocate(x)
+    assert a.idx.shape == b.idx.shape and a.cell_list_capacity == b.cell_list_capacity
+    np.testing.assert_array_equal(np.asarray(b.idx), np.asarray(a.idx))
+    rng = np.random.default_rng(1)
+    upd_ref, upd_new = jax.jit(lambda nb, y: nb.update(y)), jax.jit(lambda nb, y: nb.update(y))
+    moved = x + 0.4 * h * jnp.asarray(rng.uniform(-1, 1, x.shape))       # past skin / 2: rebuilt
+    within = x + 0.1 * h * jnp.asarray(rng.uniform(-1, 1, x.shape))      # within skin / 2: kept
+    squeezed = 0.5 + 0.45 * (x - 0.5)                                       # overflows
+    for y in (moved, within, squeezed):
+        if periodic:
+            y = jnp.mod(y, 1.0)
+        ra, rb = upd_ref(a, y), upd_new(b, y)
+        np.testing.assert_array_equal(np.asarray(rb.idx), np.asarray(ra.idx))
+        np.testing.assert_array_equal(np.asarray(rb.reference_position), np.asarray(ra.reference_position))
+        assert int(rb.error.code) == int(ra.error.code)
+    assert int(upd_new(b, squeezed).error.code) & 1  # the list overflowed, and says so
+    assert np.any(np.asarray(upd_new(b, moved).reference_position) != np.asarray(x))  # it rebuilt
+    # lpjax's sets use it whenever the box holds three cells
+    ns = neighbours.allocate(x, cutoff, box=1.0 if periodic else None, periodic=periodic)
+    assert ns.fn.update.__module__ == "lpjax.dense_list"
+
+
 def test_overflow_is_reported_and_reallocation_fixes_it():
     x, h = _jittered(12, 2)
     r = 1.6 * h

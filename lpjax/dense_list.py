@@ -1,0 +1,128 @@
+"""jax-md's Dense neighbour list, built one neighbouring cell at a time (lean in memory).
+
+``jax_md.partition.neighbor_list(..., format=Dense)`` builds a list from its cell list in
+one piece. It gathers, for every particle, the ids and positions of all 3^d neighbouring
+cells at once, as (N, 3^d C) and (N, 3^d C, d) arrays, where C is the cell capacity. It
+then computes their distances, gathers the positions a second time to prune, and
+compacts with a scatter of the same size. In 3D at 1e5 particles (C = 31, 837 candidates a
+particle) each of these arrays is 0.3 to 2 GB. A step that may rebuild its list holds them
+all (both branches of the rebuild's ``lax.cond`` are allocated), so the whole run peaked
+at 14 GB, and one rebuild took 13.5 s (docs/performance.md).
+
+:func:`neighbor_list` returns the same ``NeighborListFns`` with the same ``NeighborList``
+and the same list, index for index. It uses the same cell list (``partition.cell_list``)
+and goes through the same neighbouring cells in the same order (``_neighboring_cells_arr``).
+It keeps a candidate when its squared distance is below (cutoff + skin)^2 and it is
+neither the particle itself nor an empty slot. The list is the candidates in that order,
+padded with N. The difference is that it loops over the 3^d cells (``lax.fori_loop``) and
+appends each cell's survivors to the (N, M) list, so the largest temporary array is one
+cell's (N, C, d) positions. The overflow bits (list and cell list) and the skin test
+(rebuild when a particle has moved more than skin / 2) are jax-md's.
+``tests/test_neighbours.py`` checks the list against jax-md's own, in 2D and 3D, periodic
+and free, and checks that the overflow bits are set.
+
+It relies on jax-md 0.2.29's internals (``cell_list``, ``_neighboring_cells_arr``,
+``NeighborList``, ``PartitionError``), which is why jax-md is pinned. It covers only
+what lpjax uses: a Dense format, self excluded, a cell list at least three cells wide,
+and no fractional coordinates or per-call box.
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+from jax_md import partition, space
+
+i32 = jnp.int32
+
+
+def _candidates(cl, position, width: int, cutoff_sq, metric_sq):
+    """The Dense list of width ``width`` from cell list ``cl``, and the largest occupancy
+    (jax-md's ``cell_list_candidate_fn``, ``mask_self_fn`` and ``prune_neighbor_list_dense``
+    in one pass per neighbouring cell)."""
+    N, dim = position.shape
+    cc = cl.id_buffer.shape[dim]
+    buf_shape = cl.id_buffer.shape[:dim]
+    cells_per_side = jnp.array(buf_shape[::-1], i32)
+    shifts = partition._neighboring_cells_arr(dim)
+    hash_mult_vals = [1]
+    for i in range(1, dim):
+        hash_mult_vals.append(hash_mult_vals[-1] * buf_shape[dim - i])
+    hash_mult = jnp.array(hash_mult_vals, dtype=i32)
+    flat_ids = cl.id_buffer.reshape((-1, cc))
+    flat_pos = cl.position_buffer.reshape((-1, cc, dim))
+    d = space.map_bond(metric_sq)
+    me = jnp.arange(N, dtype=i32)[:, None]
+
+    def one_cell(s, carry):
+        out, filled = carry
+        shifted = jnp.mod(cl.particle_cell_id + shifts[s][None, :], cells_per_side[None, :])
+        cell = jnp.sum(shifted * hash_mult, axis=1)
+        ids = flat_ids[cell]  # (N, C)
+        pos = flat_pos[cell]  # (N, C, d)
+        dR = d(jnp.broadcast_to(position[:, None, :], pos.shape).reshape(-1, dim),
+               pos.reshape(-1, dim)).reshape(N, cc)
+        keep = (dR < cutoff_sq) & (ids < N) & (ids != me)
+        rank = jnp.cumsum(keep, axis=1, dtype=i32)
+        dest = jnp.where(keep, filled[:, None] + rank - 1, width)  # width: dropped
+        out = out.at[me, dest].set(ids, mode="drop")
+        return out, filled + rank[:, -1]
+
+    out = jnp.full((N, width), N, i32)
+    out, filled = lax.fori_loop(0, shifts.shape[0], one_cell, (out, jnp.zeros(N, i32)))
+    return out, jnp.max(filled)
+
+
+def has_cells(box, r_cutoff: float, dr_threshold: float) -> bool:
+    """jax-md's test for a cell list: every side holds three cells of r_cutoff +
+    dr_threshold (in float32, as jax-md computes it)."""
+    return bool(jnp.all(r_cutoff + dr_threshold < partition.f32(box) / 3.0))
+
+
+def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
+                  capacity_multiplier: float = 1.25) -> partition.NeighborListFns:
+    """Dense neighbour-list functions equal to ``partition.neighbor_list(displacement, box,
+    r_cutoff, dr_threshold, capacity_multiplier=..., format=Dense)`` with a cell list (the
+    box at least three cells of r_cutoff + dr_threshold wide), built lean (module
+    docstring)."""
+    box = partition.f32(lax.stop_gradient(box))
+    r_cutoff = lax.stop_gradient(r_cutoff)
+    dr_threshold = lax.stop_gradient(dr_threshold)
+    cutoff = r_cutoff + dr_threshold
+    cutoff_sq = cutoff ** 2
+    threshold_sq = (dr_threshold / partition.f32(2)) ** 2
+    always_rebuild = dr_threshold == 0
+    metric_sq = partition._displacement_or_metric_to_metric_sq(displacement)
+    if not has_cells(box, r_cutoff, dr_threshold):
+        raise ValueError(f"box {box.tolist()} is under three cells of {float(cutoff):.4g} wide: "
+                         "jax-md's list then takes all pairs, which this one does not build")
+    cl_fn = partition.cell_list(box, cutoff, capacity_multiplier)
+    build = jax.jit(_candidates, static_argnums=(2, 4))
+
+    def make(position, err, cl, idx, occupancy, max_occupancy):
+        err = err.update(partition.PEC.CELL_LIST_OVERFLOW, cl.did_buffer_overflow)
+        err = err.update(partition.PEC.NEIGHBOR_LIST_OVERFLOW, occupancy > max_occupancy)
+        return partition.NeighborList(idx, position, err, cl.cell_capacity, max_occupancy,
+                                      partition.NeighborListFormat.Dense, cutoff, cl_fn, update_fn)
+
+    def allocate_fn(position, extra_capacity: int = 0):
+        N, dim = position.shape
+        cl = cl_fn.allocate(position, extra_capacity=extra_capacity)
+        width = 3 ** dim * cl.cell_capacity
+        idx, occupancy = build(cl, position, width, cutoff_sq, metric_sq)
+        max_occupancy = min(int(occupancy * capacity_multiplier + extra_capacity), width, N - 1)
+        err = partition.PartitionError(jnp.zeros((), jnp.uint8))
+        return make(position, err, cl, idx[:, :max_occupancy], occupancy, max_occupancy)
+
+    def rebuild(position, nbrs):
+        cl = cl_fn.update(position, nbrs.cell_list_capacity)
+        idx, occupancy = _candidates(cl, position, nbrs.max_occupancy, cutoff_sq, metric_sq)
+        return make(position, nbrs.error, cl, idx, occupancy, nbrs.max_occupancy)
+
+    def update_fn(position, nbrs):
+        if always_rebuild:
+            return rebuild(position, nbrs)
+        moved = jax.vmap(metric_sq)(position, nbrs.reference_position)
+        return lax.cond(jnp.any(moved > threshold_sq), lambda: rebuild(position, nbrs), lambda: nbrs)
+
+    return partition.NeighborListFns(allocate_fn, update_fn)
