@@ -4,10 +4,11 @@
 one piece. It gathers, for every particle, the ids and positions of all 3^d neighbouring
 cells at once, as (N, 3^d C) and (N, 3^d C, d) arrays, where C is the cell capacity. It
 then computes their distances, gathers the positions a second time to prune, and
-compacts with a scatter of the same size. In 3D at 1e5 particles (C = 31, 837 candidates a
-particle) each of these arrays is 0.3 to 2 GB. A step that may rebuild its list holds them
-all (both branches of the rebuild's ``lax.cond`` are allocated), so the whole run peaked
-at 14 GB, and one rebuild took 13.5 s (docs/performance.md).
+compacts with a scatter of the same size. In 3D at 1e5 particles, with the cutoff lpjax's
+solver allocates (C = 96, 2592 slots a particle), each of these arrays is 1 to 6 GB. A step
+that may rebuild its list holds them all (XLA allocates both branches of the skin test's
+``lax.cond``): the update needed 13.1 GB of temporaries, the whole run peaked at 14 GB,
+and one rebuild took 16 s (docs/performance.md, "The neighbour rebuild, cell by cell").
 
 :func:`neighbor_list` returns the same ``NeighborListFns`` with the same ``NeighborList``
 and the same list, index for index. It uses the same cell list (``partition.cell_list``)
