@@ -29,5 +29,4 @@ def clear_caches() -> None:
 
     for cached in (solver._chunk_fn, solver_nd._chunk_fn, sph_run._fns, neighbours._list_fn):
         cached.cache_clear()
-    neighbours._CELL_LIST_FNS.clear()
     jax.clear_caches()

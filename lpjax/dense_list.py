@@ -17,7 +17,9 @@ It keeps a candidate when its squared distance is below (cutoff + skin)^2 and it
 neither the particle itself nor an empty slot. The list is the candidates in that order,
 padded with N. The difference is that it loops over the 3^d cells (``lax.fori_loop``) and
 appends each cell's survivors to the (N, M) list, so the largest temporary array is one
-cell's (N, C, d) positions. The overflow bits (list and cell list) and the skin test
+cell's (N, C, d) positions. Its cell-list function is made once per list function (jax-md
+makes a new one, a static field of the list, at every allocation, so jitted code taking
+a reallocated list compiled again). The overflow bits (list and cell list) and the skin test
 (rebuild when a particle has moved more than skin / 2) are jax-md's.
 ``tests/test_neighbours.py`` checks the list against jax-md's own, in 2D and 3D, periodic
 and free, and checks that the overflow bits are set.

@@ -23,7 +23,6 @@ positions) and updated inside; every update carries overflow flags. The rules lp
 """
 from __future__ import annotations
 
-import dataclasses
 import functools
 import warnings
 
@@ -130,12 +129,6 @@ def allocate(x, radius, *, skin: float = 0.25, capacity_multiplier: float = 1.5,
         warnings.filterwarnings("ignore", message="scatter inputs have incompatible types",
                                 category=FutureWarning)
         nbrs = fn.allocate(_shift(x, origin, periodic))
-    # jax-md makes a new (static) cell-list function at every allocation, though it only
-    # depends on the list function's box and cutoff: keep the first, so that jitted code
-    # taking the set is not compiled again after a reallocation of the same description.
-    cell_fn = _CELL_LIST_FNS.setdefault(fn, nbrs.cell_list_fn)
-    if nbrs.cell_list_fn is not cell_fn:
-        nbrs = dataclasses.replace(nbrs, cell_list_fn=cell_fn)
     wide = np.unique(np.asarray([] if wide is None else wide, np.int64))
     if wide.size and (wide.min() < 0 or wide.max() >= N):
         raise ValueError(f"wide particle indices must be in [0, {N}); got {wide.min()}..{wide.max()}")
@@ -148,9 +141,6 @@ def allocate(x, radius, *, skin: float = 0.25, capacity_multiplier: float = 1.5,
     is_wide[wide] = True
     return NeighbourSet(nbrs, jnp.asarray(wide_idx), jnp.asarray(is_wide), fn, tuple(map(float, origin)), tuple(map(float, boxv)), cutoff, skin,
                         periodic, float(capacity_multiplier))
-
-
-_CELL_LIST_FNS: dict = {}
 
 
 @functools.lru_cache(maxsize=64)

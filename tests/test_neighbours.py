@@ -71,6 +71,11 @@ def test_cell_by_cell_list_is_jax_mds_dense_list_index_for_index(dim, periodic):
     # lpjax's sets use it whenever the box holds three cells
     ns = neighbours.allocate(x, cutoff, box=1.0 if periodic else None, periodic=periodic)
     assert ns.fn.update.__module__ == "lpjax.dense_list"
+    # a reallocation of the same description (the same positions: the same capacities)
+    # keeps the static fields, the cell-list function included, so jitted code taking the
+    # set is not traced again
+    again = neighbours.reallocate(ns, x, cutoff)
+    assert jax.tree.structure(again) == jax.tree.structure(ns)
 
 
 def test_overflow_is_reported_and_reallocation_fixes_it():
