@@ -25,7 +25,9 @@ its own):
 Run:  python experiments/bench_nd.py --repeats 1   (full, 29 min on this 2-core CPU; docs numbers)
       python experiments/bench_nd.py --quick    (N = 1e4 only, about 3 min)
 Prints a markdown table and writes JSON to experiments/results/bench_nd.json
-(bench_nd_quick.json with --quick).
+(bench_nd_quick.json with --quick). Every program is compiled with lpjax's compiler
+options (lpjax.compiler); ``--xla-defaults`` compiles with XLA's defaults instead, for an
+A/B comparison (the JSON name then ends in ``_xla_defaults``).
 """
 from __future__ import annotations
 
@@ -74,13 +76,19 @@ def _median_time(fn, *args, n=5):
     return statistics.median(ts)
 
 
-def run_one(dim, N, order, precision, chunk, repeats):
+def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
     import jax
     import jax.numpy as jnp
 
     if precision == "float64":
         jax.config.update("jax_enable_x64", True)
-    from lpjax import geometry, neighbours, pairs, solver_nd, sweep
+    from lpjax import compiler, geometry, neighbours, pairs, solver_nd, sweep
+
+    if xla_defaults:
+        compiler.CPU_OPTIONS.clear()
+
+    def jit(f):
+        return jax.jit(f, compiler_options=compiler.options())
 
     prob = _problem(dim, N, precision)
     st, eos = prob.state, prob.eos
@@ -118,7 +126,7 @@ def run_one(dim, N, order, precision, chunk, repeats):
     cand = ns.idx
     dt = sweep.stable_dt(s, eos, sweep.step_pairs(s, cand, K, box), 0.4, box)
     r = pairs.search_radius(s.volume, dim)
-    f_pairs = jax.jit(lambda x, r, c: pairs.compact(x, r, c, K, box))
+    f_pairs = jit(lambda x, r, c: pairs.compact(x, r, c, K, box))
     P = f_pairs(s.x, r, cand)
 
     def geom(P, vol, r):
@@ -126,14 +134,14 @@ def run_one(dim, N, order, precision, chunk, repeats):
         A = jnp.where(P.mask, geometry.pair_area(P, g, 0), 0.0)
         return geometry.close(P, A, g.surface)
 
-    f_geom = jax.jit(geom)
-    f_sweep = jax.jit(lambda s, c, dt: sweep.sweep(s, eos, c, 0, dt, order=order, limiter="extremum",
+    f_geom = jit(geom)
+    f_sweep = jit(lambda s, c, dt: sweep.sweep(s, eos, c, 0, dt, order=order, limiter="extremum",
                                                    K=K, box=box, surfaces=False)[0])
     t_pairs = _median_time(f_pairs, s.x, r, cand)
     t_geom = _median_time(f_geom, P, s.volume, r)
     t_sweep = _median_time(f_sweep, s, cand, dt)
     shift = jnp.asarray(neighbours_shift(ns), dt_)
-    f_nbr = jax.jit(lambda ns, x: neighbours.update(ns, x))
+    f_nbr = jit(lambda ns, x: neighbours.update(ns, x))
     t_rebuild = _median_time(f_nbr, ns, s.x + shift)
     n_sweeps = 3 if dim == 2 else 5
     step_s = wall / chunk
@@ -160,11 +168,12 @@ def main(argv=None):
     ap.add_argument("--one", nargs=4, metavar=("DIM", "N", "ORDER", "PRECISION"), help=argparse.SUPPRESS)
     ap.add_argument("--chunk", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--xla-defaults", action="store_true", help="compile with XLA's default options")
     a = ap.parse_args(argv)
     if a.one:
         dim, N, order, prec = int(a.one[0]), int(a.one[1]), int(a.one[2]), a.one[3]
         chunk = a.chunk or (16 if N <= 20000 else 4)
-        print(json.dumps(run_one(dim, N, order, prec, chunk, a.repeats)))
+        print(json.dumps(run_one(dim, N, order, prec, chunk, a.repeats, a.xla_defaults)))
         return 0
     sizes = (10_000,) if a.quick else (10_000, 100_000)
     rows = []
@@ -173,7 +182,7 @@ def main(argv=None):
             for order in (1, 2):
                 for prec in ("float64", "float32"):
                     cmd = [sys.executable, __file__, "--one", str(dim), str(N), str(order), prec,
-                           "--repeats", str(1 if a.quick else a.repeats)]
+                           "--repeats", str(1 if a.quick else a.repeats)] + (["--xla-defaults"] if a.xla_defaults else [])
                     t0 = time.perf_counter()
                     p = subprocess.run(cmd, capture_output=True, text=True)
                     if p.returncode != 0:
@@ -200,9 +209,10 @@ def main(argv=None):
               f"{r['update_s'] / sw:.0%} | {r['rebuild_s']:.3g} | {r['K']} | {r['candidates_M']} | "
               f"{r['peak_rss_MiB']:.0f} |")
     RESULTS.mkdir(exist_ok=True)
-    out = RESULTS / ("bench_nd_quick.json" if a.quick else "bench_nd.json")
+    out = RESULTS / (("bench_nd_quick" if a.quick else "bench_nd") + ("_xla_defaults" if a.xla_defaults else "") + ".json")
     meta = {"machine": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(),
-            "python": platform.python_version(), "date": time.strftime("%Y-%m-%d")}
+            "python": platform.python_version(), "date": time.strftime("%Y-%m-%d"),
+            "compiler_options": "xla defaults" if a.xla_defaults else "lpjax.compiler.CPU_OPTIONS"}
     out.write_text(json.dumps({"meta": meta, "rows": rows}, indent=1))
     print(f"\nwrote {out}")
     return 0

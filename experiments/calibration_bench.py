@@ -7,7 +7,9 @@
     python experiments/calibration_bench.py fdsteps    # central differences in gamma at five steps
     python experiments/calibration_bench.py rows       # three rows: vmapped against one by one
 
-Each part writes experiments/results/calibration_<part>.json and prints it.
+Each part writes experiments/results/calibration_<part>.json and prints it. Programs are
+compiled with lpjax's compiler options (lpjax.compiler); ``--xla-defaults`` after the part
+compiles them with XLA's defaults instead (the JSON then ends in ``_xla_defaults``).
 """
 from __future__ import annotations
 
@@ -25,6 +27,11 @@ from lpjax import adjoint, calibrate
 from lpjax.scene_nd import load_case
 
 OUT = Path(__file__).parent / "results"
+
+
+def _jit(f):
+    """A top-level jax.jit with lpjax's compiler options, as lpjax's own entry points."""
+    return jax.jit(f, compiler_options=lpjax.compiler.options())
 
 
 def _timed(f, *a, repeat=2):
@@ -51,7 +58,7 @@ def gradient(config="configs/powder-trough.yaml", overrides=()):
     plan, fwd = model.make_plan(theta, [I])
     t_plan = time.perf_counter() - t0
     st = model.problem_at(theta, I)
-    f_fwd = jax.jit(lambda s, e: adjoint.rollout(s, e, plan))
+    f_fwd = _jit(lambda s, e: adjoint.rollout(s, e, plan))
     c_fwd, t_fwd, (s1, status) = _timed(f_fwd, st.state, st.eos)
     adjoint.check(status)
     c_jac, t_jac, _ = _timed(lambda: calibrate.row_jacobian(model, theta, I), repeat=1)
@@ -80,7 +87,7 @@ def ratio(config="configs/powder-trough.yaml", overrides=()):
     theta, I = model.theta0, model.intensity0
     plan, _ = model.make_plan(theta, [I])
     st = model.problem_at(theta, I)
-    f_fwd = jax.jit(lambda s, e: adjoint.rollout(s, e, plan))
+    f_fwd = _jit(lambda s, e: adjoint.rollout(s, e, plan))
     _, t_fwd, (s1, status) = _timed(f_fwd, st.state, st.eos)
     rows = []
     for ck in (None, "auto"):
@@ -88,7 +95,7 @@ def ratio(config="configs/powder-trough.yaml", overrides=()):
             s = lpjax.state.Particles(st.state.x, st.state.V, st.state.u, P, st.state.m)
             out, _ = adjoint.rollout(s, eos, plan, checkpoints=ck)
             return jnp.max(out.u[:, 1])
-        g = jax.jit(jax.grad(v, argnums=(0, 1)))
+        g = _jit(jax.grad(v, argnums=(0, 1)))
         c, t, _ = _timed(g, st.state.P, st.eos, repeat=1)
         n_ck = None if ck is None else adjoint.auto_checkpoints(st.state, plan)
         rows.append({"checkpoints": ck, "checkpoints_used": n_ck, "gradient_s": t,
@@ -105,7 +112,7 @@ def fd_steps(config="configs/powder-trough.yaml", name="gamma", rels=(1e-2, 1e-3
     model = calibrate.SplashModel(load_case(config))
     th, I = model.theta0, model.intensity0
     plan, _ = model.make_plan(th, [I])
-    f = jax.jit(lambda s, e: adjoint.rollout(s, e, plan))
+    f = _jit(lambda s, e: adjoint.rollout(s, e, plan))
     rows = []
     for rel in rels:
         h = rel * th[name]
@@ -164,7 +171,7 @@ def memory(config="configs/powder-trough.yaml", overrides=("scene.n=8", "scene.t
                 out, _ = adjoint.rollout(s, eos, p, checkpoints=ck)
                 return jnp.max(out.u[:, 1])
             t0 = time.perf_counter()
-            comp = jax.jit(jax.grad(loss, argnums=(0, 1))).lower(st.state.P, st.eos).compile()
+            comp = _jit(jax.grad(loss, argnums=(0, 1))).lower(st.state.P, st.eos).compile()
             mem = comp.memory_analysis()
             rows.append({"max_steps": int(n), "mode": mode, "checkpoints": ck,
                          "temp_bytes": int(mem.temp_size_in_bytes),
@@ -192,9 +199,13 @@ def calibrate_example(config="configs/powder-calibration.yaml", data="data/powde
 if __name__ == "__main__":
     lpjax.set_precision("float64")
     part = sys.argv[1] if len(sys.argv) > 1 else "gradient"
+    suffix = ""
+    if "--xla-defaults" in sys.argv[2:]:
+        lpjax.compiler.CPU_OPTIONS.clear()
+        suffix = "_xla_defaults"
     fn = {"gradient": gradient, "memory": memory, "calibrate": calibrate_example, "ratio": ratio,
           "fdsteps": fd_steps, "rows": rows}[part]
     res = fn()
     OUT.mkdir(exist_ok=True)
-    (OUT / f"calibration_{part}.json").write_text(json.dumps(res, indent=1))
+    (OUT / f"calibration_{part}{suffix}.json").write_text(json.dumps(res, indent=1))
     print(json.dumps(res, indent=1))

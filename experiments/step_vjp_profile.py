@@ -1,12 +1,15 @@
 """Where one differentiated LP step's time goes (docs/calibration.md, "Cost and memory").
 
     python experiments/step_vjp_profile.py            # quick powder scene, 800 particles
+    python experiments/step_vjp_profile.py --xla-defaults   # compiled with XLA's default options
 
 Times one step of the differentiated run (lpjax.adjoint.LPSolver.step on the scene's first
 state) forward and as forward plus pullback (jax.vjp, all-ones cotangent), then traces
 five pullbacks with jax.profiler (perfetto trace) and attributes each XLA op's self time
-to the lpjax source line that emitted it (the compiled HLO's stack frames). Writes
-experiments/results/step_vjp_profile.json and prints the top lines.
+to the lpjax source line that emitted it (the compiled HLO's stack frames). Both programs
+are compiled with lpjax's compiler options (lpjax.compiler), or with XLA's defaults under
+``--xla-defaults``. Writes experiments/results/step_vjp_profile.json
+(step_vjp_profile_xla_defaults.json) and prints the top lines.
 """
 from __future__ import annotations
 
@@ -106,8 +109,8 @@ def main(config="configs/powder-trough.yaml", reps=5):
         out, pull = jax.vjp(f, y, e)
         return pull(jax.tree.map(jnp.ones_like, out))
 
-    fj = jax.jit(f).lower(y0, eos).compile()
-    vj = jax.jit(pullback).lower(y0, eos).compile()
+    fj = jax.jit(f, compiler_options=lpjax.compiler.options()).lower(y0, eos).compile()
+    vj = jax.jit(pullback, compiler_options=lpjax.compiler.options()).lower(y0, eos).compile()
     best = {}
     for name, g in (("forward", fj), ("forward_and_pullback", vj)):
         jax.block_until_ready(g(y0, eos))
@@ -138,9 +141,14 @@ def main(config="configs/powder-trough.yaml", reps=5):
 
 if __name__ == "__main__":
     lpjax.set_precision("float64")
-    res = main(*sys.argv[1:2])
+    args = [a for a in sys.argv[1:] if a != "--xla-defaults"]
+    suffix = "_xla_defaults" if len(args) < len(sys.argv[1:]) else ""
+    if suffix:
+        lpjax.compiler.CPU_OPTIONS.clear()
+    res = main(*args[:1])
+    res["compiler_options"] = "xla defaults" if suffix else "lpjax.compiler.CPU_OPTIONS"
     OUT.mkdir(exist_ok=True)
-    (OUT / "step_vjp_profile.json").write_text(json.dumps(res, indent=1))
+    (OUT / f"step_vjp_profile{suffix}.json").write_text(json.dumps(res, indent=1))
     print(f"step forward {res['forward_step_s'] * 1e3:.1f} ms, forward + pullback "
           f"{res['forward_and_pullback_s'] * 1e3:.1f} ms ({res['ratio']:.2f}x)")
     for r in res["top_lines"]:

@@ -47,7 +47,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from . import adjoint
+from . import adjoint, compiler
 from .state import Particles
 
 __all__ = ["PARAMETERS", "Parameter", "Measurements", "read_measurements", "SplashModel",
@@ -321,7 +321,6 @@ def _predict(a: _Arrays, plan, rho0, theta, intensity):
     return jnp.stack([jnp.max(s.u[:, 1]), jnp.max(s.x[:, 1]) - a.y_top]), status
 
 
-@eqx.filter_jit
 def _row_jacobian(theta, arrays, plan, rho0, intensity, outputs):
     """Predictions ``outputs`` (indices into OBSERVABLES), their Jacobian with respect to
     all four coefficients theta = (gamma, n, c0, gruneisen) (reverse mode: one backward
@@ -336,10 +335,22 @@ def _row_jacobian(theta, arrays, plan, rho0, intensity, outputs):
     return y, J, status
 
 
+_COMPILED = {}
+
+
+def _compiled(fn):
+    """``fn`` under ``eqx.filter_jit`` with lpjax's compiler options (:mod:`lpjax.compiler`),
+    built at the first call (the options look up the backend) and kept: every row and
+    iteration shares one compiled function."""
+    if fn not in _COMPILED:
+        _COMPILED[fn] = eqx.filter_jit(fn, compiler_options=compiler.options())
+    return _COMPILED[fn]
+
+
 def row_jacobian(model: "SplashModel", theta: Mapping, intensity: float, outputs=(0,)):
     """Host wrapper of the shared compiled function: (y, dy/dtheta as a dict per
     coefficient, Status) at coefficients ``theta`` (missing ones: the scene's)."""
-    y, J, status = _row_jacobian(*_row_inputs(model, theta, intensity), tuple(outputs))
+    y, J, status = _compiled(_row_jacobian)(*_row_inputs(model, theta, intensity), tuple(outputs))
     return np.asarray(y), {k: np.asarray(J[:, i]) for i, k in enumerate(PARAMETERS)}, status
 
 
@@ -421,7 +432,6 @@ def _residuals(y, J, data: Measurements, rows):
     return np.asarray(r), np.asarray(Jr)
 
 
-@eqx.filter_jit
 def _rows_jacobian(theta, arrays, plan, rho0, intensities, outputs):
     """:func:`_row_jacobian` for every row at once: ``jax.vmap`` over the intensities (one
     simulation per row, each with its own CFL steps; the batched loop runs until the
@@ -432,7 +442,7 @@ def _rows_jacobian(theta, arrays, plan, rho0, intensities, outputs):
 def rows_jacobian(model: "SplashModel", theta: Mapping, intensities, outputs=(0,)):
     """Host wrapper of the vmapped rows: (y (R, n_out), dy/dtheta as a dict of (R, n_out)
     per coefficient, the batched Status)."""
-    y, J, status = _rows_jacobian(*_row_inputs(model, theta, intensities), tuple(outputs))
+    y, J, status = _compiled(_rows_jacobian)(*_row_inputs(model, theta, intensities), tuple(outputs))
     return np.asarray(y), {k: np.asarray(J[:, :, i]) for i, k in enumerate(PARAMETERS)}, status
 
 

@@ -31,6 +31,7 @@ directions its pairs span, so a line of particles is the 1D scheme.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 from typing import NamedTuple
 
@@ -200,13 +201,61 @@ def one_sided_derivative(pairs: Pairs, f, axis: int, side: int):
     """The ``axis`` derivative of fields f (N, F) from a linear GFD fit on the one-sided cone
     stencil (lp-method.md, "One-sided stencils in 2D/3D"); 0 (and ``ok`` False) where that
     side has too few or degenerate rows, as at a free surface."""
-    sel = cone_mask(pairs, axis, side)
-    w = jnp.where(sel, pairs.w, 0.0)
-    G = jnp.einsum("nk,nka,nkb->nab", w, pairs.d, pairs.d)
+    w = jnp.where(cone_mask(pairs, axis, side), pairs.w, 0.0)
+    return cone_fit(w, pairs.d, f, pairs.j, axis)
+
+
+def _cone_fit(w, d, f, j, axis):
+    G = jnp.einsum("nk,nka,nkb->nab", w, d, d)
     Ginv, ill = _inverse(G)
-    df = f[pairs.j] - f[:, None, :]
-    rhs = jnp.einsum("nk,nka,nkf->naf", w, pairs.d, df)
-    return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill
+    df = f[j] - f[:, None, :]
+    rhs = jnp.einsum("nk,nka,nkf->naf", w, d, df)
+    return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill, (Ginv, df)
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
+def cone_fit(w, d, f, j, axis: int):
+    """The ``axis`` row of a linear GFD fit with weights w (N, K) (0 off the stencil) on
+    offsets d (N, K, dim) to fields f (N, F) at partners j (N, K):
+
+        D_i = g_i . sum_k w_k d_k (f_jk - f_i),   g_i = row ``axis`` of G_i^-1,
+        G_i = sum_k w_k d_k d_k^T,
+
+    and ``ok`` (G_i well conditioned; else D_i = 0). Its pullback is written by hand, in
+    elementwise operations on the pairs (reverse mode of the einsums costs several times
+    the fit). With c_k = w_k g.d_k, the cotangent Dbar and b = G^-1 gbar:
+
+        f: c_k Dbar at j_k, minus sum_k c_k Dbar at i;   cbar_k = Dbar . (f_jk - f_i),
+        gbar = sum_k cbar_k w_k d_k,   Gbar = -g b^T  (from d(G^-1) = -G^-1 dG G^-1),
+        wbar_k = cbar_k g.d_k - (g.d_k)(b.d_k),
+        dbar_k = cbar_k w_k g - w_k (g (b.d_k) + b (g.d_k)).
+    """
+    return _cone_fit(w, d, f, j, axis)[:2]
+
+
+def _cone_fit_fwd(w, d, f, j, axis):
+    D, ok, (Ginv, df) = _cone_fit(w, d, f, j, axis)
+    return (D, ok), (w, d, j, Ginv, df)
+
+
+def _cone_fit_bwd(axis, res, cts):
+    w, d, j, Ginv, df = res
+    D_bar = cts[0]
+    g = Ginv[:, axis, :]  # (N, dim)
+    gd = jnp.sum(d * g[:, None, :], axis=-1)  # (N, K)
+    c = w * gd
+    df_bar = c[..., None] * D_bar[:, None, :]  # (N, K, F)
+    f_bar = jnp.zeros_like(D_bar).at[j].add(df_bar) - jnp.sum(df_bar, axis=1)
+    c_bar = jnp.sum(df * D_bar[:, None, :], axis=-1)  # (N, K)
+    cw = c_bar * w
+    b = jnp.einsum("nab,nb->na", Ginv, jnp.sum(cw[..., None] * d, axis=1))
+    bd = jnp.sum(d * b[:, None, :], axis=-1)
+    w_bar = c_bar * gd - gd * bd
+    d_bar = (cw - w * bd)[..., None] * g[:, None, :] - (w * gd)[..., None] * b[:, None, :]
+    return w_bar, d_bar, f_bar, None
+
+
+cone_fit.defvjp(_cone_fit_fwd, _cone_fit_bwd)
 
 
 CLOSURE_ITERS = 20  # Jacobi sweeps of the closure correction (docs/method_nd.md)
@@ -241,11 +290,56 @@ def close(pairs: Pairs, A, fixed, iters: int = CLOSURE_ITERS):
     S = jnp.sum(w, axis=1)
     Sinv = jnp.where(free & (S > 0), 1.0 / jnp.where(S > 0, S, 1.0), 0.0)
 
-    def jacobi(_, lam):
-        return Sinv * (b + jnp.sum(w * lam[pairs.j], axis=1))
-
-    lam = jax.lax.fori_loop(0, iters, jacobi, jnp.zeros_like(b))
+    lam = jacobi(w, Sinv, b, pairs.j, iters)
     return A + w * (lam[pairs.j] - lam[:, None])
+
+
+def _sweep(w, Sinv, b, j, lam):
+    """One Jacobi sweep: (lam', q) with q = b + W lam and lam' = S^-1 q."""
+    q = b + jnp.sum(w * lam[j], axis=1)
+    return Sinv * q, q
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
+def jacobi(w, Sinv, b, j, iters: int):
+    """lam_iters of the Jacobi iteration lam_{k+1} = S^-1 (b + W lam_k), lam_0 = 0, with
+    W the pair weights w (N, K) at partners j (N, K) and S^-1 = ``Sinv`` (N,).
+
+    Its pullback is written by hand (reverse-mode of the loop would stack the (N, K)
+    gather lam_k[j] of every sweep): for a cotangent mu_iters of lam_iters, backwards
+    over k with s = S^-1 mu_{k+1},
+
+        b_bar += s,   Sinv_bar += mu_{k+1} q_k,   w_bar_ij += s_i lam_k,j,   mu_k = W^T s,
+
+    where W^T s is a scatter-add over the pairs (the exact transpose, whatever j holds).
+    It stores only q_k (iters, N); lam_k = S^-1 q_{k-1} is recomputed."""
+    return jax.lax.fori_loop(0, iters, lambda _, lam: _sweep(w, Sinv, b, j, lam)[0], jnp.zeros_like(b))
+
+
+def _jacobi_fwd(w, Sinv, b, j, iters):
+    lam, qs = jax.lax.scan(lambda lam, _: _sweep(w, Sinv, b, j, lam), jnp.zeros_like(b), None, length=iters)
+    return lam, (w, Sinv, j, qs)
+
+
+def _jacobi_bwd(iters, res, mu):
+    w, Sinv, j, qs = res
+    N = mu.shape[0]
+    lams = jnp.concatenate([jnp.zeros_like(qs[:1]), Sinv * qs[:-1]])  # lam_k, k = 0 .. iters - 1
+
+    def back(carry, kq):  # mu_{k+1} -> mu_k
+        mu, w_bar, Sinv_bar, b_bar = carry
+        lam, q = kq
+        s = Sinv * mu
+        carry = (jnp.zeros(N, mu.dtype).at[j].add(w * s[:, None]), w_bar + s[:, None] * lam[j],
+                 Sinv_bar + mu * q, b_bar + s)
+        return carry, None
+
+    zero = jnp.zeros_like(mu)
+    (_, w_bar, Sinv_bar, b_bar), _ = jax.lax.scan(back, (mu, jnp.zeros_like(w), zero, zero), (lams, qs), reverse=True)
+    return w_bar, Sinv_bar, b_bar, None
+
+
+jacobi.defvjp(_jacobi_fwd, _jacobi_bwd)
 
 
 def close_exact(pairs: Pairs, A, fixed, iters: int):

@@ -22,6 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from . import compiler
 from .boundary import Boundary
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .problems import Problem
@@ -82,7 +83,7 @@ def make_step(bnd: Boundary, scheme: str, order: int, limiter: str):
 def _chunk_fn(bnd: Boundary, scheme: str, order: int, limiter: str, chunk: int):
     step = make_step(bnd, scheme, order, limiter)
 
-    @jax.jit
+    @compiler.jit
     def run_chunk(state, eos, t, t_stop, cfl):
         tol = _finish_tol(t_stop, t.dtype)
 

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import neighbours, sweep
+from . import compiler, neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
 from .pairs import STEP_SLACK, check_kappa, compact, search_radius
@@ -140,7 +140,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, ka
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0, kappa=None, dissipation="axis"):
-    @jax.jit
+    @compiler.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
 

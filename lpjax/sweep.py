@@ -310,7 +310,9 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
             touched = jnp.any(pb, axis=1) | bad
             return Ps, us, jnp.where(touched, jnp.minimum(level, lev), level)
 
-        Ps, us, level = jax.lax.cond(jnp.any(bad), redo, lambda a: a, (Ps, us, level))
+        # checkpointed: differentiated, a lax.cond stores the residuals of both branches
+        # (the untaken one's as zeros); the redo branch's would be ~30 (N, K) arrays
+        Ps, us, level = jax.lax.cond(jnp.any(bad), jax.checkpoint(redo), lambda a: a, (Ps, us, level))
         V1, u1, P1 = update(Ps, us)
     level = jnp.where(admissible(V1, P1, u1, eos), level, -1)
     x1 = with_component(state.x, axis, xa + 0.5 * dt * (ua + u1))

@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .. import neighbours
+from .. import compiler, neighbours
 from ..errors import NonFiniteStateError, NonPhysicalStateError
 from ..solver import StateArrays
 from ..solver_nd import _conservation as _conservation_nd
@@ -106,11 +106,11 @@ def _fns(opt: Options, integrator: str, chunk: int):
         return (t, jnp.where(jnp.all(fin), 0.0, 1.0), jnp.argmax(~jnp.all(fin, axis=0)).astype(t.dtype),
                 jnp.argmax(~jnp.all(fin, axis=1)).astype(t.dtype))
 
-    @eqx.filter_jit
+    @functools.partial(eqx.filter_jit, compiler_options=compiler.options())
     def run_chunk(y, t0, t1, a):
         return integrate.solve_chunk(term, solver, controller, y, t0, t1, a, chunk, step_info, stop)
 
-    return jax.jit(prepare), run_chunk
+    return compiler.jit(prepare), run_chunk
 
 
 class _List:

@@ -1,0 +1,43 @@
+"""XLA compiler options of lpjax's top-level compiled programs.
+
+On CPU, XLA (jaxlib 0.10) hands reductions, elementwise fusions and dots to the YNNPACK
+library by default. lpjax's arrays are many small ones: (N, K) pair arrays whose last
+axis is a handful of pairs or the 2 or 3 components of an offset. For those, each YNNPACK
+call cost more than XLA's own loop fusion.
+- **Forward.** The quick powder scene's 2D step went from 15.7 ms to 9.7 ms.
+- **Pullback.** Its forward plus pullback went from 61 ms to 52 ms.
+- **Throughput.** The 2D 1e4 second-order step went from 6.3e4 to 9.3e4 particle-steps/s.
+
+docs/performance.md, "YNNPACK fusions off", has the measurements and the commands. So
+lpjax compiles its programs with those fusions off (``CPU_OPTIONS``).
+
+JAX takes compiler options only on a top-level ``jax.jit``. A jit inside another traced
+function must not carry them: JAX raises there. So only the entry points that lpjax
+calls from Python take :func:`options`: the solvers' chunks and the calibration's Jacobian.
+A user who wraps lpjax functions in their own ``jax.jit`` (a gradient through
+:func:`lpjax.adjoint.rollout`, say) can pass ``compiler_options=lpjax.compiler.options()``
+to it.
+
+``CPU_OPTIONS`` is a plain dict. ``lpjax.compiler.CPU_OPTIONS.clear()`` followed by
+:func:`lpjax.clear_caches` gives XLA's defaults to the programs built after it, for an
+A/B comparison.
+"""
+from __future__ import annotations
+
+import jax
+
+CPU_OPTIONS = {"xla_cpu_experimental_ynn_fusion_type": ""}  # "": no YNNPACK fusion type enabled
+
+
+def options():
+    """``compiler_options`` for a top-level ``jax.jit``: a copy of ``CPU_OPTIONS`` on the
+    CPU backend (None when it is empty), None on other backends. It looks up the backend,
+    so call it when a program is built, not at import."""
+    if jax.default_backend() != "cpu" or not CPU_OPTIONS:
+        return None
+    return dict(CPU_OPTIONS)
+
+
+def jit(fun, **kwargs):
+    """``jax.jit(fun, compiler_options=options(), **kwargs)``: for top-level programs only."""
+    return jax.jit(fun, compiler_options=options(), **kwargs)
