@@ -44,7 +44,8 @@ Run:  python experiments/bench_1d.py            (full, ~6-8 min on a 2-core CPU)
       python experiments/bench_1d.py --quick    (~1 min: N = 1e3, 1e4; one chunk; 1 repeat)
       python experiments/bench_1d.py --cores all --sizes 1000 10000   (threads comparison)
 Prints a markdown table and writes JSON to experiments/results/bench_1d.json (--quick,
---cores, --sizes add a suffix, e.g. bench_1d_quick.json, so the full result is kept).
+--cores, --sizes, --xla-defaults add a suffix, e.g. bench_1d_quick.json, so the full result is kept).
+Programs compile with lpjax's compiler options (lpjax.compiler); --xla-defaults uses XLA's.
 """
 from __future__ import annotations
 
@@ -257,6 +258,8 @@ def main(argv=None):
     ap.add_argument("--out", type=Path, default=None,
                     help="JSON path (default experiments/results/bench_1d.json; other "
                          "options add a suffix: bench_1d_quick.json, bench_1d_cores-all_N1000-10000.json)")
+    ap.add_argument("--xla-defaults", action="store_true",
+                    help="compile with XLA's default options, not lpjax's (lpjax.compiler); adds _xla_defaults")
     args = ap.parse_args(argv)
 
     cores = pin_cores(args.cores)
@@ -264,6 +267,8 @@ def main(argv=None):
     import lpjax as _lpjax
     jax, lpjax = _jax, _lpjax
     lpjax.set_precision("float64")  # float32 problems are built in float32 explicitly
+    if args.xla_defaults:
+        lpjax.compiler.CPU_OPTIONS.clear()
     plan = PLAN_QUICK if args.quick else PLAN_FULL
     if args.sizes:
         full = {**PLAN_FULL, **PLAN_QUICK} if args.quick else PLAN_FULL
@@ -275,7 +280,8 @@ def main(argv=None):
             raise SystemExit(f"N > {CAL_N} needs N = {CAL_N} in --sizes (t_end search)")
     repeats = args.repeats or (1 if args.quick else 3)
     tag = ("_quick" if args.quick else "") + ("" if args.cores == "1" else f"_cores-{args.cores}") \
-        + ("_N" + "-".join(map(str, sorted(plan))) if args.sizes else "")
+        + ("_N" + "-".join(map(str, sorted(plan))) if args.sizes else "") \
+        + ("_xla_defaults" if args.xla_defaults else "")
     out = args.out or DEFAULT_OUT.with_name(f"bench_1d{tag}.json")
     print(f"running on core(s) {cores} of {os.cpu_count()}; jax {jax.__version__}, "
           f"{jax.devices()}", file=sys.stderr, flush=True)

@@ -2,14 +2,11 @@
 
 On CPU, XLA (jaxlib 0.10) hands reductions, elementwise fusions and dots to the YNNPACK
 library by default. lpjax's arrays are many small ones: (N, K) pair arrays whose last
-axis is a handful of pairs or the 2 or 3 components of an offset. For those, each YNNPACK
-call cost more than XLA's own loop fusion.
-- **Forward.** The quick powder scene's 2D step went from 15.7 ms to 9.7 ms.
-- **Pullback.** Its forward plus pullback went from 61 ms to 52 ms.
-- **Throughput.** The 2D 1e4 second-order step went from 6.3e4 to 9.3e4 particle-steps/s.
-
-docs/performance.md, "YNNPACK fusions off", has the measurements and the commands. So
-lpjax compiles its programs with those fusions off (``CPU_OPTIONS``).
+axis is a few dozen pairs, or the 2 or 3 components of an offset. For those each YNNPACK
+call costs more than XLA's own loop fusion, so lpjax compiles its programs with these
+fusions off (``CPU_OPTIONS``). At 1e4 particles that made the 2D and 3D steps 1.4 to 1.8
+times faster; docs/performance.md, "YNNPACK fusions off", has the measurements and the
+commands.
 
 JAX takes compiler options only on a top-level ``jax.jit``. A jit inside another traced
 function must not carry them: JAX raises there. So only the entry points that lpjax
