@@ -21,9 +21,10 @@ def clear_caches() -> None:
 
     Calls :func:`jax.clear_caches` and empties lpjax's caches of built step functions
     (``solver._chunk_fn``, ``solver_nd._chunk_fn``, ``sph.run._fns``, the jax-md list
-    functions of ``neighbours``, the calibration's compiled Jacobians). Programs built
-    after it take the compiler options (:mod:`lpjax.compiler`) as they are then. Results and states are untouched; the next run of a
-    program compiles it again. Call it between unrelated batches of runs in one process.
+    functions of ``neighbours``, the calibration's compiled Jacobians). Results and
+    states are untouched; the next run of a program compiles it again, with the compiler
+    options (:mod:`lpjax.compiler`) as they are then. Call it between unrelated batches of
+    runs in one process.
     """
     from . import calibrate, neighbours, solver, solver_nd
     sph_run = importlib.import_module("lpjax.sph.run")  # the module (lpjax.sph.run is also a function)
