@@ -97,3 +97,27 @@ def test_jacobi_pullback_is_reverse_mode_of_the_loop(dim):
     for name, s, q in zip(("w", "Sinv", "b"), slow, fast):
         np.testing.assert_allclose(np.asarray(q), np.asarray(s), rtol=1e-10,
                                    atol=1e-12 * float(jnp.max(jnp.abs(s))), err_msg=name)
+
+
+def test_jacobi_pullback_matches_central_differences():
+    """<ct, d lam> along a random (w, Sinv, b) direction: the pullback against a central
+    difference of the primal (step 1e-6)."""
+    x, r, rng = _cloud(2, 8, seed=3)
+    p = all_pairs(x, r)
+    w = jnp.where(p.mask, p.w, 0.0)
+    S = jnp.sum(w, axis=1)
+    Sinv = jnp.where(S > 0, 1.0 / jnp.where(S > 0, S, 1.0), 0.0)
+    b = jnp.asarray(rng.normal(size=S.shape))
+    ct = jnp.asarray(rng.normal(size=S.shape))
+    dirs = [jnp.where(w > 0, jnp.asarray(rng.normal(size=w.shape)), 0.0) * 0.1,
+            jnp.asarray(rng.normal(size=S.shape)) * 0.1 * Sinv, jnp.asarray(rng.normal(size=S.shape))]
+    bars = jax.vjp(lambda *a: geometry.jacobi(*a, p.j, 20), w, Sinv, b)[1](ct)
+
+    def J(eps):
+        a = [v + eps * dv for v, dv in zip((w, Sinv, b), dirs)]
+        return float(jnp.sum(ct * geometry.jacobi(*a, p.j, 20)))
+
+    eps = 1e-6
+    fd = (J(eps) - J(-eps)) / (2 * eps)
+    adj = sum(float(jnp.sum(bar * dv)) for bar, dv in zip(bars, dirs))
+    assert abs(adj - fd) <= 1e-6 * abs(fd)
