@@ -87,9 +87,6 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
     if xla_defaults:
         compiler.CPU_OPTIONS.clear()
 
-    def jit(f):
-        return jax.jit(f, compiler_options=compiler.options())
-
     prob = _problem(dim, N, precision)
     st, eos = prob.state, prob.eos
     box = tuple(float(b) for b in prob.box)
@@ -126,7 +123,7 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
     cand = ns.idx
     dt = sweep.stable_dt(s, eos, sweep.step_pairs(s, cand, K, box), 0.4, box)
     r = pairs.search_radius(s.volume, dim)
-    f_pairs = jit(lambda x, r, c: pairs.compact(x, r, c, K, box))
+    f_pairs = compiler.jit(lambda x, r, c: pairs.compact(x, r, c, K, box))
     P = f_pairs(s.x, r, cand)
 
     def geom(P, vol, r):
@@ -134,14 +131,14 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
         A = jnp.where(P.mask, geometry.pair_area(P, g, 0), 0.0)
         return geometry.close(P, A, g.surface)
 
-    f_geom = jit(geom)
-    f_sweep = jit(lambda s, c, dt: sweep.sweep(s, eos, c, 0, dt, order=order, limiter="extremum",
+    f_geom = compiler.jit(geom)
+    f_sweep = compiler.jit(lambda s, c, dt: sweep.sweep(s, eos, c, 0, dt, order=order, limiter="extremum",
                                                    K=K, box=box, surfaces=False)[0])
     t_pairs = _median_time(f_pairs, s.x, r, cand)
     t_geom = _median_time(f_geom, P, s.volume, r)
     t_sweep = _median_time(f_sweep, s, cand, dt)
     shift = jnp.asarray(neighbours_shift(ns), dt_)
-    f_nbr = jit(lambda ns, x: neighbours.update(ns, x))
+    f_nbr = compiler.jit(lambda ns, x: neighbours.update(ns, x))
     t_rebuild = _median_time(f_nbr, ns, s.x + shift)
     n_sweeps = 3 if dim == 2 else 5
     step_s = wall / chunk

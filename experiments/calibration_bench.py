@@ -29,11 +29,6 @@ from lpjax.scene_nd import load_case
 OUT = Path(__file__).parent / "results"
 
 
-def _jit(f):
-    """A top-level jax.jit with lpjax's compiler options, as lpjax's own entry points."""
-    return jax.jit(f, compiler_options=lpjax.compiler.options())
-
-
 def _timed(f, *a, repeat=2):
     """(first call incl. compile, best later call) in seconds, and the result."""
     t0 = time.perf_counter()
@@ -58,7 +53,7 @@ def gradient(config="configs/powder-trough.yaml", overrides=()):
     plan, fwd = model.make_plan(theta, [I])
     t_plan = time.perf_counter() - t0
     st = model.problem_at(theta, I)
-    f_fwd = _jit(lambda s, e: adjoint.rollout(s, e, plan))
+    f_fwd = lpjax.compiler.jit(lambda s, e: adjoint.rollout(s, e, plan))
     c_fwd, t_fwd, (s1, status) = _timed(f_fwd, st.state, st.eos)
     adjoint.check(status)
     c_jac, t_jac, _ = _timed(lambda: calibrate.row_jacobian(model, theta, I), repeat=1)
@@ -87,7 +82,7 @@ def ratio(config="configs/powder-trough.yaml", overrides=()):
     theta, I = model.theta0, model.intensity0
     plan, _ = model.make_plan(theta, [I])
     st = model.problem_at(theta, I)
-    f_fwd = _jit(lambda s, e: adjoint.rollout(s, e, plan))
+    f_fwd = lpjax.compiler.jit(lambda s, e: adjoint.rollout(s, e, plan))
     _, t_fwd, (s1, status) = _timed(f_fwd, st.state, st.eos)
     rows = []
     for ck in (None, "auto"):
@@ -95,7 +90,7 @@ def ratio(config="configs/powder-trough.yaml", overrides=()):
             s = lpjax.state.Particles(st.state.x, st.state.V, st.state.u, P, st.state.m)
             out, _ = adjoint.rollout(s, eos, plan, checkpoints=ck)
             return jnp.max(out.u[:, 1])
-        g = _jit(jax.grad(v, argnums=(0, 1)))
+        g = lpjax.compiler.jit(jax.grad(v, argnums=(0, 1)))
         c, t, _ = _timed(g, st.state.P, st.eos, repeat=1)
         n_ck = None if ck is None else adjoint.auto_checkpoints(st.state, plan)
         rows.append({"checkpoints": ck, "checkpoints_used": n_ck, "gradient_s": t,
@@ -112,7 +107,7 @@ def fd_steps(config="configs/powder-trough.yaml", name="gamma", rels=(1e-2, 1e-3
     model = calibrate.SplashModel(load_case(config))
     th, I = model.theta0, model.intensity0
     plan, _ = model.make_plan(th, [I])
-    f = _jit(lambda s, e: adjoint.rollout(s, e, plan))
+    f = lpjax.compiler.jit(lambda s, e: adjoint.rollout(s, e, plan))
     rows = []
     for rel in rels:
         h = rel * th[name]
@@ -171,7 +166,7 @@ def memory(config="configs/powder-trough.yaml", overrides=("scene.n=8", "scene.t
                 out, _ = adjoint.rollout(s, eos, p, checkpoints=ck)
                 return jnp.max(out.u[:, 1])
             t0 = time.perf_counter()
-            comp = _jit(jax.grad(loss, argnums=(0, 1))).lower(st.state.P, st.eos).compile()
+            comp = lpjax.compiler.jit(jax.grad(loss, argnums=(0, 1))).lower(st.state.P, st.eos).compile()
             mem = comp.memory_analysis()
             rows.append({"max_steps": int(n), "mode": mode, "checkpoints": ck,
                          "temp_bytes": int(mem.temp_size_in_bytes),

@@ -109,8 +109,8 @@ def main(config="configs/powder-trough.yaml", reps=5):
         out, pull = jax.vjp(f, y, e)
         return pull(jax.tree.map(jnp.ones_like, out))
 
-    fj = jax.jit(f, compiler_options=lpjax.compiler.options()).lower(y0, eos).compile()
-    vj = jax.jit(pullback, compiler_options=lpjax.compiler.options()).lower(y0, eos).compile()
+    fj = lpjax.compiler.jit(f).lower(y0, eos).compile()
+    vj = lpjax.compiler.jit(pullback).lower(y0, eos).compile()
     best = {}
     for name, g in (("forward", fj), ("forward_and_pullback", vj)):
         jax.block_until_ready(g(y0, eos))

@@ -251,7 +251,7 @@ def _cone_fit_bwd(axis, res, cts):
     b = jnp.einsum("nab,nb->na", Ginv, jnp.sum(cw[..., None] * d, axis=1))
     bd = jnp.sum(d * b[:, None, :], axis=-1)
     w_bar = c_bar * gd - gd * bd
-    d_bar = (cw - w * bd)[..., None] * g[:, None, :] - (w * gd)[..., None] * b[:, None, :]
+    d_bar = (cw - w * bd)[..., None] * g[:, None, :] - c[..., None] * b[:, None, :]
     return w_bar, d_bar, f_bar, None
 
 
@@ -323,14 +323,13 @@ def _jacobi_fwd(w, Sinv, b, j, iters):
 
 def _jacobi_bwd(iters, res, mu):
     w, Sinv, j, qs = res
-    N = mu.shape[0]
     lams = jnp.concatenate([jnp.zeros_like(qs[:1]), Sinv * qs[:-1]])  # lam_k, k = 0 .. iters - 1
 
     def back(carry, kq):  # mu_{k+1} -> mu_k
         mu, w_bar, Sinv_bar, b_bar = carry
         lam, q = kq
         s = Sinv * mu
-        carry = (jnp.zeros(N, mu.dtype).at[j].add(w * s[:, None]), w_bar + s[:, None] * lam[j],
+        carry = (jnp.zeros_like(mu).at[j].add(w * s[:, None]), w_bar + s[:, None] * lam[j],
                  Sinv_bar + mu * q, b_bar + s)
         return carry, None
 
