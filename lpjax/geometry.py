@@ -197,62 +197,77 @@ def cone_mask(pairs: Pairs, axis: int, side: int):
     return pairs.mask & (da > 0) & (CONE * da >= trans) & (pairs.w > 0)
 
 
-def one_sided_derivative(pairs: Pairs, f, axis: int, side: int):
+def field_differences(pairs: Pairs, f):
+    """f_j - f_i over the pairs, (N, K, F) for fields f (N, F): gathered once and shared by
+    the one-sided fits of every axis and side, so that differentiated, their cotangents
+    add up before the one transpose of the gather (a scatter-add)."""
+    return f[pairs.j] - f[:, None, :]
+
+
+def one_sided_derivative(pairs: Pairs, f, axis: int, side: int, df=None):
     """The ``axis`` derivative of fields f (N, F) from a linear GFD fit on the one-sided cone
     stencil (lp-method.md, "One-sided stencils in 2D/3D"); 0 (and ``ok`` False) where that
-    side has too few or degenerate rows, as at a free surface."""
+    side has too few or degenerate rows, as at a free surface. ``df``: the
+    :func:`field_differences` of f (gathered here when None)."""
     w = jnp.where(cone_mask(pairs, axis, side), pairs.w, 0.0)
-    return cone_fit(w, pairs.d, f, pairs.j, axis)
+    return cone_fit(w, pairs.d, field_differences(pairs, f) if df is None else df, axis)
 
 
-def _cone_fit(w, d, f, j, axis):
+def _matvec(M, v):
+    """M v for stacks of small matrices (N, d, d) and vectors (N, d), as products and sums
+    (XLA's CPU dot is slow on such batches)."""
+    return jnp.sum(M * v[:, None, :], axis=-1)
+
+
+def _cone_fit(w, d, df, axis):
     G = jnp.einsum("nk,nka,nkb->nab", w, d, d)
     Ginv, ill = _inverse(G)
-    df = f[j] - f[:, None, :]
     rhs = jnp.einsum("nk,nka,nkf->naf", w, d, df)
-    return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill, (Ginv, df)
+    return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill, Ginv
 
 
-@functools.partial(jax.custom_vjp, nondiff_argnums=(4,))
-def cone_fit(w, d, f, j, axis: int):
+@functools.partial(jax.custom_vjp, nondiff_argnums=(3,))
+def cone_fit(w, d, df, axis: int):
     """The ``axis`` row of a linear GFD fit with weights w (N, K) (0 off the stencil) on
-    offsets d (N, K, dim) to fields f (N, F) at partners j (N, K):
+    offsets d (N, K, dim) to field differences df = f_j - f_i (N, K, F):
 
-        D_i = g_i . sum_k w_k d_k (f_jk - f_i),   g_i = row ``axis`` of G_i^-1,
+        D_i = g_i . sum_k w_k d_k df_k,   g_i = row ``axis`` of G_i^-1,
         G_i = sum_k w_k d_k d_k^T,
 
     and ``ok`` (G_i well conditioned; else D_i = 0). Its pullback is written by hand, in
     elementwise operations on the pairs (reverse mode of the einsums costs several times
     the fit). With c_k = w_k g.d_k, the cotangent Dbar and b = G^-1 gbar:
 
-        f: c_k Dbar at j_k, minus sum_k c_k Dbar at i;   cbar_k = Dbar . (f_jk - f_i),
+        dfbar_k = c_k Dbar,   cbar_k = Dbar . df_k,
         gbar = sum_k cbar_k w_k d_k,   Gbar = -g b^T  (from d(G^-1) = -G^-1 dG G^-1),
         wbar_k = cbar_k g.d_k - (g.d_k)(b.d_k),
         dbar_k = cbar_k w_k g - w_k (g (b.d_k) + b (g.d_k)).
+
+    The gather f_j - f_i stays outside (:func:`field_differences`): the fits of one field
+    share it, and its transpose, a scatter-add, runs once for all of them.
     """
-    return _cone_fit(w, d, f, j, axis)[:2]
+    return _cone_fit(w, d, df, axis)[:2]
 
 
-def _cone_fit_fwd(w, d, f, j, axis):
-    D, ok, (Ginv, df) = _cone_fit(w, d, f, j, axis)
-    return (D, ok), (w, d, j, Ginv, df)
+def _cone_fit_fwd(w, d, df, axis):
+    D, ok, Ginv = _cone_fit(w, d, df, axis)
+    return (D, ok), (w, d, df, Ginv)
 
 
 def _cone_fit_bwd(axis, res, cts):
-    w, d, j, Ginv, df = res
+    w, d, df, Ginv = res
     D_bar = cts[0]
     g = Ginv[:, axis, :]  # (N, dim)
     gd = jnp.sum(d * g[:, None, :], axis=-1)  # (N, K)
     c = w * gd
     df_bar = c[..., None] * D_bar[:, None, :]  # (N, K, F)
-    f_bar = jnp.zeros_like(D_bar).at[j].add(df_bar) - jnp.sum(df_bar, axis=1)
     c_bar = jnp.sum(df * D_bar[:, None, :], axis=-1)  # (N, K)
     cw = c_bar * w
-    b = jnp.einsum("nab,nb->na", Ginv, jnp.sum(cw[..., None] * d, axis=1))
+    b = _matvec(Ginv, jnp.sum(cw[..., None] * d, axis=1))
     bd = jnp.sum(d * b[:, None, :], axis=-1)
     w_bar = c_bar * gd - gd * bd
     d_bar = (cw - w * bd)[..., None] * g[:, None, :] - c[..., None] * b[:, None, :]
-    return w_bar, d_bar, f_bar, None
+    return w_bar, d_bar, df_bar
 
 
 cone_fit.defvjp(_cone_fit_fwd, _cone_fit_bwd)
@@ -305,14 +320,24 @@ def jacobi(w, Sinv, b, j, iters: int):
     """lam_iters of the Jacobi iteration lam_{k+1} = S^-1 (b + W lam_k), lam_0 = 0, with
     W the pair weights w (N, K) at partners j (N, K) and S^-1 = ``Sinv`` (N,).
 
-    Its pullback is written by hand (reverse-mode of the loop would stack the (N, K)
-    gather lam_k[j] of every sweep): for a cotangent mu_iters of lam_iters, backwards
-    over k with s = S^-1 mu_{k+1},
+    W must be symmetric over the pairs: j is a pair of i exactly when i is a pair of j,
+    with the same weight. The pair sets of :mod:`lpjax.pairs` are (their criterion and the
+    Wendland weight of the pair distance are symmetric), which is what makes the fluxes
+    telescope; ``tests/test_pullbacks.py`` checks it on a cell list's pairs.
 
-        b_bar += s,   Sinv_bar += mu_{k+1} q_k,   w_bar_ij += s_i lam_k,j,   mu_k = W^T s,
+    Its pullback is written by hand (reverse mode of the loop would stack the (N, K)
+    gather lam_k[j] of every sweep and carry an (N, K) accumulator). For a cotangent
+    mu_iters of lam_iters, the adjoint recursion runs backwards over k,
 
-    where W^T s is a scatter-add over the pairs (the exact transpose, whatever j holds).
-    It stores only q_k (iters, N); lam_k = S^-1 q_{k-1} is recomputed."""
+        s_k = S^-1 mu_{k+1},   mu_k = W^T s_k = W s_k,
+
+    the transpose taken as a gather over the partners (W symmetric; a scatter-add, its
+    general form, costs three times as much on CPU). The recursion carries only mu; after
+    it, from the stacked s_k and mu_{k+1},
+
+        b_bar = sum_k s_k,   Sinv_bar = sum_k mu_{k+1} q_k,   w_bar_ij = sum_k s_k,i lam_k,j,
+
+    with q_k = b + W lam_k stored by the forward pass (iters, N) and lam_k = S^-1 q_{k-1}."""
     return jax.lax.fori_loop(0, iters, lambda _, lam: _sweep(w, Sinv, b, j, lam)[0], jnp.zeros_like(b))
 
 
@@ -323,19 +348,19 @@ def _jacobi_fwd(w, Sinv, b, j, iters):
 
 def _jacobi_bwd(iters, res, mu):
     w, Sinv, j, qs = res
-    lams = jnp.concatenate([jnp.zeros_like(qs[:1]), Sinv * qs[:-1]])  # lam_k, k = 0 .. iters - 1
+    if iters == 0:
+        return jnp.zeros_like(w), jnp.zeros_like(Sinv), jnp.zeros_like(mu), None
 
-    def back(carry, kq):  # mu_{k+1} -> mu_k
-        mu, w_bar, Sinv_bar, b_bar = carry
-        lam, q = kq
-        s = Sinv * mu
-        carry = (jnp.zeros_like(mu).at[j].add(w * s[:, None]), w_bar + s[:, None] * lam[j],
-                 Sinv_bar + mu * q, b_bar + s)
-        return carry, None
+    def back(mu, _):  # mu_{k+1} -> mu_k
+        return jnp.sum(w * (Sinv * mu)[j], axis=1), mu
 
-    zero = jnp.zeros_like(mu)
-    (_, w_bar, Sinv_bar, b_bar), _ = jax.lax.scan(back, (mu, jnp.zeros_like(w), zero, zero), (lams, qs), reverse=True)
-    return w_bar, Sinv_bar, b_bar, None
+    # mus[k] = mu_{k+1}, k = 0 .. iters - 1 (mu_0 is not needed: lam_0 = 0 is a constant)
+    mu1, mus = jax.lax.scan(back, mu, None, length=iters - 1, reverse=True)
+    mus = jnp.concatenate([mu1[None], mus])
+    s = Sinv * mus  # s_k
+    lams = Sinv * qs[:-1]  # lam_k, k = 1 .. iters - 1 (lam_0 = 0 adds nothing to w_bar)
+    w_bar = jnp.einsum("nkm,mn->nk", lams.T[j], s[1:])
+    return w_bar, jnp.sum(mus * qs, axis=0), jnp.sum(s, axis=0), None
 
 
 jacobi.defvjp(_jacobi_fwd, _jacobi_bwd)

@@ -57,8 +57,8 @@ import jax
 import jax.numpy as jnp
 
 from . import acoustic
-from .geometry import (CLOSURE_ITERS, Geometry, build, close, close_exact, component, cone_mask, ghost_area, gradient,
-                       one_sided_derivative, pair_area, with_component)
+from .geometry import (CLOSURE_ITERS, Geometry, build, close, close_exact, component, cone_mask, field_differences,
+                       ghost_area, gradient, one_sided_derivative, pair_area, with_component)
 from .eos import safe_sqrt
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .materials import same_material
@@ -80,9 +80,10 @@ def limited_gradient(pairs: Pairs, geo: Geometry, F, volume, limiter: str):
     h = volume ** (1.0 / dim)
     comps = []
     first_order = geo.surface | geo.ill
+    dF = field_differences(pairs, F)  # one gather for every axis and side
     for b in range(dim):
-        a_, ok_l = one_sided_derivative(pairs, F, b, -1)
-        b_, ok_r = one_sided_derivative(pairs, F, b, +1)
+        a_, ok_l = one_sided_derivative(pairs, F, b, -1, dF)
+        b_, ok_r = one_sided_derivative(pairs, F, b, +1, dF)
         if limiter == "none":
             phi = jnp.ones_like(a_)
         else:

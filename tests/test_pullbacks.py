@@ -23,11 +23,11 @@ def _cloud(dim, n, seed=0):
 
 
 def _plain_cone_fit(w, d, f, j, axis):
-    return geometry._cone_fit(w, d, f, j, axis)[0]
+    return geometry._cone_fit(w, d, f[j] - f[:, None, :], axis)[0]
 
 
 def _fast_cone_fit(w, d, f, j, axis):
-    return geometry.cone_fit(w, d, f, j, axis)[0]
+    return geometry.cone_fit(w, d, f[j] - f[:, None, :], axis)[0]
 
 
 @pytest.mark.parametrize("dim", [2, 3])
@@ -39,7 +39,7 @@ def test_cone_fit_pullback_is_reverse_mode_of_the_fit(dim):
     for axis in range(dim):
         for side in (-1, 1):
             w = jnp.where(geometry.cone_mask(p, axis, side), p.w, 0.0)
-            D, ok = geometry.cone_fit(w, p.d, f, p.j, axis)
+            D, ok = geometry.cone_fit(w, p.d, geometry.field_differences(p, f), axis)
             np.testing.assert_array_equal(np.asarray(D), np.asarray(_plain_cone_fit(w, p.d, f, p.j, axis)))
             degenerate += int(np.sum(~np.asarray(ok)))
             ct = jnp.asarray(rng.normal(size=D.shape))
@@ -121,3 +121,42 @@ def test_jacobi_pullback_matches_central_differences():
     fd = (J(eps) - J(-eps)) / (2 * eps)
     adj = sum(float(jnp.sum(bar * dv)) for bar, dv in zip(bars, dirs))
     assert abs(adj - fd) <= 1e-6 * abs(fd)
+
+
+@pytest.mark.parametrize("dim,periodic", [(2, False), (2, True), (3, False)])
+def test_cell_list_pairs_are_symmetric_so_the_closure_pullback_may_gather(dim, periodic):
+    """The closure's pullback takes W^T as a gather over each particle's own partners
+    (geometry.jacobi), which is exact when the pair set is symmetric: j is a pair of i
+    exactly when i is a pair of j, with the same weight. The step's pairs (compacted from
+    a cell list, radii following unequal volumes, minimum image in a periodic box) are,
+    slot for slot; and on them the pullback equals reverse mode of the plain loop, whose
+    transpose is the scatter-add."""
+    from lpjax import neighbours
+    from lpjax.pairs import STEP_SLACK, compact
+
+    n = 16 if dim == 2 else 6  # a periodic box at least three cells wide
+    rng = np.random.default_rng(4)
+    x, h = problems_nd.lattice((n,) * dim, (0,) * dim, (1,) * dim)
+    x = jnp.asarray(np.mod(x + 0.2 * h[0] * rng.uniform(-1, 1, x.shape), 1.0))
+    vol = jnp.asarray(h.prod() * rng.uniform(0.6, 1.6, len(x)))
+    box = (1.0,) * dim if periodic else None
+    r = search_radius(vol, dim, box=box) * STEP_SLACK
+    ns = neighbours.allocate(x, r, box=1.0 if periodic else None, periodic=periodic)
+    p = compact(x, r, neighbours.candidates(ns), 64, box)
+    assert int(jnp.max(p.count)) <= 64
+    j, m, w = np.asarray(p.j), np.asarray(p.mask), np.asarray(jnp.where(p.mask, p.w, 0.0))
+    assert m.sum() > 8 * len(x)
+    for i, k in zip(*np.nonzero(m)):
+        back = np.nonzero(m[j[i, k]] & (j[j[i, k]] == i))[0]
+        assert len(back) == 1, f"pair ({i}, {j[i, k]}) is not in {j[i, k]}'s row once"
+        assert w[j[i, k], back[0]] == w[i, k]
+    S = w.sum(axis=1)
+    Sinv = jnp.asarray(np.where(rng.uniform(size=S.shape) < 0.15, 0.0, 1.0 / S))
+    b = jnp.asarray(rng.normal(size=S.shape)) * (Sinv > 0)
+    ct = jnp.asarray(rng.normal(size=S.shape))
+    w = jnp.asarray(w)
+    slow = jax.vjp(lambda *a: _plain_jacobi(*a, p.j, 20), w, Sinv, b)[1](ct)
+    fast = jax.vjp(lambda *a: geometry.jacobi(*a, p.j, 20), w, Sinv, b)[1](ct)
+    for name, s, q in zip(("w", "Sinv", "b"), slow, fast):
+        np.testing.assert_allclose(np.asarray(q), np.asarray(s), rtol=1e-10,
+                                   atol=1e-12 * float(jnp.max(jnp.abs(s))), err_msg=name)
