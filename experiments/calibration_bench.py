@@ -3,13 +3,15 @@
     python experiments/calibration_bench.py gradient   # quick powder scene: grad vs FD, timings
     python experiments/calibration_bench.py memory     # gradient memory vs steps, +- checkpointing
     python experiments/calibration_bench.py calibrate  # the shipped example, start to end
-    python experiments/calibration_bench.py ratio      # gradient / forward time, two checkpoint schedules
+    python experiments/calibration_bench.py ratio      # gradient / forward time, two checkpoint schedules, interleaved
     python experiments/calibration_bench.py fdsteps    # central differences in gamma at five steps
     python experiments/calibration_bench.py rows       # three rows: vmapped against one by one
 
 Each part writes experiments/results/calibration_<part>.json and prints it. Programs are
 compiled with lpjax's compiler options (lpjax.compiler); ``--xla-defaults`` after the part
-compiles them with XLA's defaults instead (the JSON then ends in ``_xla_defaults``).
+compiles them with XLA's defaults instead (the JSON then ends in ``_xla_defaults``);
+``--tag=NAME`` adds ``_NAME`` to the JSON's name (an A/B run of another checkout, for
+example ``PYTHONPATH=<worktree> python experiments/calibration_bench.py ratio --tag=before``).
 """
 from __future__ import annotations
 
@@ -73,31 +75,59 @@ def gradient(config="configs/powder-trough.yaml", overrides=()):
             "gradient_over_forward": t_jac / t_fwd, "rows": rows}
 
 
-def ratio(config="configs/powder-trough.yaml", overrides=()):
+def ratio(config="configs/powder-trough.yaml", overrides=(), rounds=3):
     """One gradient's time over one forward run's on the quick scene, for diffrax's
     default checkpoint schedule (checkpoints=None) and lpjax's "auto" (every step stored
-    when it fits in adjoint.CHECKPOINT_MEMORY)."""
+    when it fits in adjoint.CHECKPOINT_MEMORY).
+
+    This machine's speed drifts by up to 1.8x from one minute to the next (the same
+    forward run took 3.0 s and 5.8 s within the hour), so the runs interleave: each round
+    times forward, gradient "auto", forward, gradient None, forward, and each gradient is
+    divided by the mean of the two forward runs around it. The ratio reported is the
+    median over ``rounds`` rounds; every time is kept in the JSON."""
     cfg = load_case(config, list(overrides))
     model = calibrate.SplashModel(cfg)
     theta, I = model.theta0, model.intensity0
     plan, _ = model.make_plan(theta, [I])
     st = model.problem_at(theta, I)
     f_fwd = lpjax.compiler.jit(lambda s, e: adjoint.rollout(s, e, plan))
-    _, t_fwd, (s1, status) = _timed(f_fwd, st.state, st.eos)
-    rows = []
-    for ck in (None, "auto"):
+    c_fwd, _, (s1, status) = _timed(f_fwd, st.state, st.eos, repeat=0)
+    grads, compile_s = {}, {}
+    for ck in ("auto", None):
         def v(P, eos, ck=ck):
             s = lpjax.state.Particles(st.state.x, st.state.V, st.state.u, P, st.state.m)
             out, _ = adjoint.rollout(s, eos, plan, checkpoints=ck)
             return jnp.max(out.u[:, 1])
-        g = lpjax.compiler.jit(jax.grad(v, argnums=(0, 1)))
-        c, t, _ = _timed(g, st.state.P, st.eos, repeat=1)
-        n_ck = None if ck is None else adjoint.auto_checkpoints(st.state, plan)
-        rows.append({"checkpoints": ck, "checkpoints_used": n_ck, "gradient_s": t,
-                     "gradient_compile_and_run_s": c, "gradient_over_forward": t / t_fwd})
-        print(json.dumps(rows[-1]), flush=True)
+        grads[ck] = lpjax.compiler.jit(jax.grad(v, argnums=(0, 1)))
+        compile_s[ck] = _timed(grads[ck], st.state.P, st.eos, repeat=0)[0]
+
+    def once(f, *a):
+        t0 = time.perf_counter()
+        jax.block_until_ready(f(*a))
+        return time.perf_counter() - t0
+
+    log = []
+    for r in range(rounds):
+        f0 = once(f_fwd, st.state, st.eos)
+        ga = once(grads["auto"], st.state.P, st.eos)
+        f1 = once(f_fwd, st.state, st.eos)
+        gn = once(grads[None], st.state.P, st.eos)
+        f2 = once(f_fwd, st.state, st.eos)
+        log.append({"forward_s": [f0, f1, f2], "gradient_auto_s": ga, "gradient_none_s": gn,
+                    "ratio_auto": ga / (0.5 * (f0 + f1)), "ratio_none": gn / (0.5 * (f1 + f2))})
+        print(json.dumps(log[-1]), flush=True)
+    fwd = [t for row in log for t in row["forward_s"]]
+    rows = []
+    for ck, key in (("auto", "auto"), (None, "none")):
+        rows.append({"checkpoints": ck, "checkpoints_used": None if ck is None else adjoint.auto_checkpoints(st.state, plan),
+                     "gradient_s_median": float(np.median([row[f"gradient_{key}_s"] for row in log])),
+                     "gradient_s_min": float(np.min([row[f"gradient_{key}_s"] for row in log])),
+                     "gradient_compile_and_run_s": compile_s[ck],
+                     "gradient_over_forward_median": float(np.median([row[f"ratio_{key}"] for row in log]))})
     return {"config": config, "particles": int(st.state.n), "steps": int(status.steps),
-            "max_steps": plan.max_steps, "forward_s": t_fwd, "rows": rows}
+            "max_steps": plan.max_steps, "rounds": rounds, "forward_s_median": float(np.median(fwd)),
+            "forward_s_min": float(np.min(fwd)), "forward_compile_and_run_s": c_fwd, "rows": rows,
+            "log": log}
 
 
 def fd_steps(config="configs/powder-trough.yaml", name="gamma", rels=(1e-2, 1e-3, 1e-4, 1e-5, 1e-6)):
@@ -195,6 +225,9 @@ if __name__ == "__main__":
     lpjax.set_precision("float64")
     part = sys.argv[1] if len(sys.argv) > 1 else "gradient"
     suffix = ""
+    for arg in sys.argv[2:]:
+        if arg.startswith("--tag="):  # e.g. --tag=before: calibration_ratio_before.json
+            suffix += "_" + arg.split("=", 1)[1]
     if "--xla-defaults" in sys.argv[2:]:
         lpjax.compiler.CPU_OPTIONS.clear()
         suffix = "_xla_defaults"

@@ -2,6 +2,7 @@
 
     python experiments/step_vjp_profile.py            # quick powder scene, 800 particles
     python experiments/step_vjp_profile.py --xla-defaults   # compiled with XLA's default options
+    python experiments/step_vjp_profile.py --rollout        # the whole gradient of a 51-step run
 
 Times one step of the differentiated run (lpjax.adjoint.LPSolver.step on the scene's first
 state) forward and as forward plus pullback (jax.vjp, all-ones cotangent), then traces
@@ -10,6 +11,15 @@ to the lpjax source line that emitted it (the compiled HLO's stack frames). Both
 are compiled with lpjax's compiler options (lpjax.compiler), or with XLA's defaults under
 ``--xla-defaults``. Writes experiments/results/step_vjp_profile.json
 (step_vjp_profile_xla_defaults.json) and prints the top lines.
+
+One step called on its own is not one step of a rollout: each call is a new execution
+whose temporaries (about 58 MB) glibc's malloc maps fresh and returns to the system, so
+every call page-faults them in again (with ``MALLOC_MMAP_THRESHOLD_=1073741824`` the same
+forward plus pullback took 24 ms against 55 ms). Inside a rollout the loop reuses its
+buffers. ``--rollout`` therefore profiles what a gradient spends: jax.grad of the splash
+velocity of the quick scene cut to t_end = 1e-4 s (51 steps, every step stored), the
+whole program traced once and attributed the same way
+(step_vjp_profile_rollout.json).
 """
 from __future__ import annotations
 
@@ -121,26 +131,68 @@ def main(config="configs/powder-trough.yaml", reps=5):
                 jax.block_until_ready(g(y0, eos))
             t = min(t, (time.perf_counter() - t0) / 5)
         best[name] = t
-    locs, frames = _tables(vj.as_text())
-    inst = {m.group(1): int(m.group(2)) for m in re.finditer(r"%([\w.\-]+) = [^\n]*?stack_frame_id=(\d+)", vj.as_text())}
+    total, top = _attribute(vj, lambda: vj(y0, eos), reps)
+    return {"config": config, "particles": int(st.n), "K": plan.K, "forward_step_s": best["forward"],
+            "forward_and_pullback_s": best["forward_and_pullback"],
+            "ratio": best["forward_and_pullback"] / best["forward"],
+            "op_self_time_ms_per_pullback_both_threads": total, "top_lines": top}
+
+
+def _attribute(compiled, run, reps):
+    """Self time per lpjax source line of ``reps`` traced calls of ``run`` (ms per call)."""
+    txt = compiled.as_text()
+    locs, frames = _tables(txt)
+    inst = {m.group(1): int(m.group(2)) for m in re.finditer(r"%([\w.\-]+) = [^\n]*?stack_frame_id=(\d+)", txt)}
     with tempfile.TemporaryDirectory() as d:
         with jax.profiler.trace(d, create_perfetto_trace=True):
             for _ in range(reps):
-                jax.block_until_ready(vj(y0, eos))
+                jax.block_until_ready(run())
         own = _self_times(d)
     lines = collections.Counter()
     for name, t in own.items():
         lines[_source_line(inst[name], locs, frames) if name in inst else "(no source: copies, loop buffers)"] += t
     total = sum(lines.values())
-    top = [{"source": k, "ms_per_pullback": v / reps / 1e3, "share": v / total} for k, v in lines.most_common(25)]
-    return {"config": config, "particles": int(st.n), "K": plan.K, "forward_step_s": best["forward"],
-            "forward_and_pullback_s": best["forward_and_pullback"],
-            "ratio": best["forward_and_pullback"] / best["forward"],
-            "op_self_time_ms_per_pullback_both_threads": total / reps / 1e3, "top_lines": top}
+    return total / reps / 1e3, [{"source": k, "ms_per_pullback": v / reps / 1e3, "share": v / total}
+                                for k, v in lines.most_common(25)]
+
+
+def rollout(config="configs/powder-trough.yaml", t_end=1e-4):
+    """jax.grad of a short rollout's splash velocity, profiled as one program."""
+    model = calibrate.SplashModel(load_case(config, [f"scene.t_end={t_end}"]))
+    th, intensity = model.theta0, model.intensity0
+    plan, fwd = model.make_plan(th, [intensity])
+    st = model.problem_at(th, intensity).state
+
+    def v(P, eos):
+        s = lpjax.state.Particles(st.x, st.V, st.u, P, st.m)
+        return jnp.max(adjoint.rollout(s, eos, plan)[0].u[:, 1])
+
+    eos = model.problem_at(th, intensity).eos
+    times = {}
+    for name, f in (("forward", v), ("gradient", jax.grad(v, argnums=(0, 1)))):
+        g = lpjax.compiler.jit(f).lower(st.P, eos).compile()
+        jax.block_until_ready(g(st.P, eos))
+        t0 = time.perf_counter()
+        jax.block_until_ready(g(st.P, eos))
+        times[name] = time.perf_counter() - t0
+    total, top = _attribute(g, lambda: g(st.P, eos), 1)
+    return {"config": config, "t_end": t_end, "steps": int(fwd.steps), "particles": int(st.n),
+            "forward_s": times["forward"], "gradient_s": times["gradient"],
+            "ratio": times["gradient"] / times["forward"], "op_self_time_ms_both_threads": total,
+            "top_lines": top}
 
 
 if __name__ == "__main__":
     lpjax.set_precision("float64")
+    if "--rollout" in sys.argv[1:]:
+        res = rollout()
+        OUT.mkdir(exist_ok=True)
+        (OUT / "step_vjp_profile_rollout.json").write_text(json.dumps(res, indent=1))
+        print(f"{res['steps']} steps: forward {res['forward_s']:.2f} s, gradient {res['gradient_s']:.2f} s "
+              f"({res['ratio']:.2f}x)")
+        for r in res["top_lines"]:
+            print(f"{r['ms_per_pullback']:8.1f} ms {100 * r['share']:5.1f}%  {r['source']}")
+        sys.exit()
     args = [a for a in sys.argv[1:] if a != "--xla-defaults"]
     suffix = "_xla_defaults" if len(args) < len(sys.argv[1:]) else ""
     if suffix:
