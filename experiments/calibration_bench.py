@@ -80,8 +80,8 @@ def ratio(config="configs/powder-trough.yaml", overrides=(), rounds=3):
     default checkpoint schedule (checkpoints=None) and lpjax's "auto" (every step stored
     when it fits in adjoint.CHECKPOINT_MEMORY).
 
-    This machine's speed drifts by up to 1.8x from one minute to the next (the same
-    forward run took 3.0 s and 5.8 s within the hour), so the runs interleave: each round
+    This machine's speed drifts by up to 2x within a minute (the same forward run took
+    2.85 s and 5.98 s half a minute apart), so the runs interleave: each round
     times forward, gradient "auto", forward, gradient None, forward, and each gradient is
     divided by the mean of the two forward runs around it. The ratio reported is the
     median over ``rounds`` rounds; every time is kept in the JSON."""
@@ -102,9 +102,7 @@ def ratio(config="configs/powder-trough.yaml", overrides=(), rounds=3):
         compile_s[ck] = _timed(grads[ck], st.state.P, st.eos, repeat=0)[0]
 
     def once(f, *a):
-        t0 = time.perf_counter()
-        jax.block_until_ready(f(*a))
-        return time.perf_counter() - t0
+        return _timed(f, *a, repeat=0)[0]
 
     log = []
     for r in range(rounds):
@@ -230,7 +228,7 @@ if __name__ == "__main__":
             suffix += "_" + arg.split("=", 1)[1]
     if "--xla-defaults" in sys.argv[2:]:
         lpjax.compiler.CPU_OPTIONS.clear()
-        suffix = "_xla_defaults"
+        suffix += "_xla_defaults"
     fn = {"gradient": gradient, "memory": memory, "calibrate": calibrate_example, "ratio": ratio,
           "fdsteps": fd_steps, "rows": rows}[part]
     res = fn()

@@ -18,12 +18,13 @@ from __future__ import annotations
 import importlib
 import json
 import sys
-import time
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from calibration_bench import _timed  # noqa: E402 (this directory is on sys.path)
 
 OUT = Path(__file__).parent / "results"
 
@@ -45,21 +46,15 @@ def build(pkg, config="configs/powder-trough.yaml"):
 
     fwd = lp.compiler.jit(v)
     grad = lp.compiler.jit(jax.grad(v, argnums=(0, 1)))
-    t0 = time.perf_counter()
-    value = float(jax.block_until_ready(fwd(s0.P, eos)))
-    c_fwd = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    g = jax.block_until_ready(grad(s0.P, eos))
-    c_grad = time.perf_counter() - t0
-    return {"fwd": lambda: fwd(s0.P, eos), "grad": lambda: grad(s0.P, eos), "value": value,
+    c_fwd, _, value = _timed(fwd, s0.P, eos, repeat=0)
+    c_grad, _, g = _timed(grad, s0.P, eos, repeat=0)
+    return {"fwd": lambda: fwd(s0.P, eos), "grad": lambda: grad(s0.P, eos), "value": float(value),
             "dv_dP_sum": float(jnp.sum(g[0])), "forward_compile_and_run_s": c_fwd,
             "gradient_compile_and_run_s": c_grad}
 
 
 def once(f):
-    t0 = time.perf_counter()
-    jax.block_until_ready(f())
-    return time.perf_counter() - t0
+    return _timed(f, repeat=0)[0]
 
 
 def main(other, rounds=4):

@@ -161,13 +161,13 @@ def rollout(config="configs/powder-trough.yaml", t_end=1e-4):
     model = calibrate.SplashModel(load_case(config, [f"scene.t_end={t_end}"]))
     th, intensity = model.theta0, model.intensity0
     plan, fwd = model.make_plan(th, [intensity])
-    st = model.problem_at(th, intensity).state
+    prob = model.problem_at(th, intensity)
+    st, eos = prob.state, prob.eos
 
     def v(P, eos):
         s = lpjax.state.Particles(st.x, st.V, st.u, P, st.m)
         return jnp.max(adjoint.rollout(s, eos, plan)[0].u[:, 1])
 
-    eos = model.problem_at(th, intensity).eos
     times = {}
     for name, f in (("forward", v), ("gradient", jax.grad(v, argnums=(0, 1)))):
         g = lpjax.compiler.jit(f).lower(st.P, eos).compile()
