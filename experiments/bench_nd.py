@@ -45,12 +45,16 @@ from pathlib import Path
 RESULTS = Path(__file__).resolve().parent / "results"
 
 
-def _problem(dim, N, precision):
+def _problem(dim, N, precision, pkg="lpjax"):
+    """The benchmark's problem, built by package ``pkg`` (another checkout of lpjax imported
+    under another name, for experiments/step_ab.py)."""
+    import importlib
+
     import numpy as np
 
-    from lpjax import problems_nd
-    from lpjax.eos import PolytropicGas
-    from lpjax.solver_nd import ProblemND
+    problems_nd = importlib.import_module(f"{pkg}.problems_nd")
+    PolytropicGas = importlib.import_module(f"{pkg}.eos").PolytropicGas
+    ProblemND = importlib.import_module(f"{pkg}.solver_nd").ProblemND
 
     if dim == 2:
         return problems_nd.yee_vortex(int(round(N ** 0.5)), precision=precision)

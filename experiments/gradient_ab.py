@@ -11,7 +11,8 @@ the quick powder scene's plan, forward rollout and gradient (jax.grad of the spl
 velocity in P and the material, checkpoints "auto"). The rounds then alternate: forward
 A, gradient A, forward A, forward B, gradient B, forward B. Each gradient is divided by
 the mean of the forward runs on either side of it. Writes
-experiments/results/gradient_ab.json.
+experiments/results/gradient_ab.json (other package ``lpjax_before``) or
+gradient_ab_{other}.json.
 """
 from __future__ import annotations
 
@@ -80,7 +81,9 @@ def main(other, rounds=4):
 
 
 if __name__ == "__main__":
-    res = main(sys.argv[1] if len(sys.argv) > 1 else "lpjax_before")
+    other = sys.argv[1] if len(sys.argv) > 1 else "lpjax_before"
+    res = main(other)
     OUT.mkdir(exist_ok=True)
-    (OUT / "gradient_ab.json").write_text(json.dumps(res, indent=1))
+    (OUT / ("gradient_ab.json" if other == "lpjax_before" else f"gradient_ab_{other}.json")).write_text(
+        json.dumps(res, indent=1))
     print(json.dumps(res["summary"], indent=1))

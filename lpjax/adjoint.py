@@ -45,7 +45,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import LPError, NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, search_radius
+from .pairs import STEP_SLACK, check_kappa, search_radius, step_reach
 from .solver import check_numerics, normalize_limiter
 from .solver_nd import CUTOFF_MARGIN, FIELDS, _gravity
 from .state import Particles
@@ -172,7 +172,7 @@ class LPSolver(diffrax.AbstractSolver):
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
                                gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
                                kappa=p.kappa, dissipation=p.dissipation)
-        nset1 = neighbours.update(st.nset, new.x)
+        nset1 = neighbours.update(st.nset, new.x, step_reach(new.volume, new.dim, p.kappa))
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         lo = jnp.asarray(st.nset.origin, new.x.dtype)
         hi = lo + jnp.asarray(st.nset.box, new.x.dtype)

@@ -20,7 +20,12 @@ appends each cell's survivors to the (N, M) list, so the largest temporary array
 cell's (N, C, d) positions. Its cell-list function is made once per list function (jax-md
 makes a new one, a static field of the list, at every allocation, so jitted code taking
 a reallocated list compiled again). The overflow bits (list and cell list) and the skin test
-(rebuild when a particle has moved more than skin / 2) are jax-md's.
+(rebuild when a particle has moved more than skin / 2) are jax-md's. The update also takes
+the distance the pairs need now (``reach`` <= cutoff, the keyword lpjax's
+:func:`lpjax.neighbours.update` passes): it then rebuilds only when a particle has moved
+more than (cutoff + skin - reach) / 2, which is exact (a pair within ``reach`` now was
+within reach + 2 max|moved| at the build) and, with the cutoff's head room for growing
+radii, makes rebuilds about half as frequent (docs/performance.md).
 ``tests/test_neighbours.py`` checks the list against jax-md's own, in 2D and 3D, periodic
 and free, and checks that the overflow bits are set.
 
@@ -122,10 +127,19 @@ def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
         idx, occupancy = _candidates(cl, position, nbrs.max_occupancy, cutoff_sq, metric_sq)
         return make(position, nbrs.error, cl, idx, occupancy, nbrs.max_occupancy)
 
-    def update_fn(position, nbrs):
+    def update_fn(position, nbrs, reach=None):
         if always_rebuild:
             return rebuild(position, nbrs)
         moved = jax.vmap(metric_sq)(position, nbrs.reference_position)
-        return lax.cond(jnp.any(moved > threshold_sq), lambda: rebuild(position, nbrs), lambda: nbrs)
+        limit = threshold_sq if reach is None else reach_threshold_sq(reach)
+        return lax.cond(jnp.any(moved > limit), lambda: rebuild(position, nbrs), lambda: nbrs)
+
+    def reach_threshold_sq(reach):
+        # a pair within ``reach`` now was within reach + 2 max|moved| when the list was
+        # built, so the list holds it while max|moved| <= (cutoff + skin - reach) / 2
+        half = 0.5 * (cutoff - jnp.minimum(reach, r_cutoff))
+        return half * half
+
+    update_fn.takes_reach = True  # lpjax.neighbours.update passes the pairs' reach
 
     return partition.NeighborListFns(allocate_fn, update_fn)

@@ -163,9 +163,19 @@ def _shift(x, origin, periodic):
     return x if periodic else x - jnp.asarray(origin, x.dtype)
 
 
-def update(nset: NeighbourSet, x) -> NeighbourSet:
-    """Update inside jit (no reallocation); overflow shows in :func:`check`."""
-    return eqx.tree_at(lambda s: s.nbrs, nset, nset.nbrs.update(_shift(x, nset.origin, nset.periodic)))
+def update(nset: NeighbourSet, x, reach=None) -> NeighbourSet:
+    """Update inside jit (no reallocation); overflow shows in :func:`check`.
+
+    ``reach``: the largest distance at which a pair is needed now (STEP_SLACK r_i of the
+    particles; None: the cutoff). The cutoff has head room for radii that grow, so the
+    list stays complete for a particle displacement of up to (cutoff (1 + skin) - reach) / 2
+    since its build, more than jax-md's skin / 2; the list is rebuilt only past that
+    (:func:`lpjax.dense_list.neighbor_list`). A set with wide particles keeps jax-md's
+    test: their rows take the cell list's pairs up to the cutoff itself (:func:`candidates`)."""
+    y = _shift(x, nset.origin, nset.periodic)
+    if reach is None or nset.wide.shape[0] or not getattr(nset.nbrs.update_fn, "takes_reach", False):
+        return eqx.tree_at(lambda s: s.nbrs, nset, nset.nbrs.update(y))
+    return eqx.tree_at(lambda s: s.nbrs, nset, nset.nbrs.update(y, reach=reach))
 
 
 def overflowed(nset: NeighbourSet):

@@ -55,6 +55,13 @@ def search_radius(volume, dim: int, kappa: float | None = None, box=None):
     return r
 
 
+def step_reach(volume, dim: int, kappa: float | None = None, box=None):
+    """STEP_SLACK max_i r_i: the farthest a step's pair is looked for
+    (:func:`lpjax.sweep.step_pairs`), which the neighbour list must cover
+    (:func:`lpjax.neighbours.update`)."""
+    return STEP_SLACK * jnp.max(search_radius(volume, dim, kappa, box=box))
+
+
 def check_kappa(kappa):
     """The search radius in local spacings, checked: None (the default) or a finite number
     >= KAPPA_MIN, returned as a float (a static argument of the compiled step)."""

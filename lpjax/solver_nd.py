@@ -26,7 +26,7 @@ import numpy as np
 from . import compiler, neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, compact, search_radius
+from .pairs import STEP_SLACK, check_kappa, compact, search_radius, step_reach
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
@@ -159,7 +159,8 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 dE = jnp.zeros((), t.dtype)
                 if pulse_dP is not None:  # only a problem with a pulse has a source term
                     new, dE = _deposit(new, eos, pulse_dP, pulse_tau, t, dt)
-                return new, info, neighbours.update(nset, new.x), dt, dE
+                nset1 = neighbours.update(nset, new.x, step_reach(new.volume, new.dim, kappa, box))
+                return new, info, nset1, dt, dE
 
             def hold(_):  # the chunk's remaining steps after t_stop or a stop cost nothing
                 n = state.n

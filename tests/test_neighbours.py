@@ -78,6 +78,46 @@ def test_cell_by_cell_list_is_jax_mds_dense_list_index_for_index(dim, periodic):
     assert jax.tree.structure(again) == jax.tree.structure(ns)
 
 
+@pytest.mark.parametrize("dim,periodic", [(2, False), (2, True), (3, False)])
+def test_update_given_the_pairs_reach_keeps_the_list_longer_and_complete(dim, periodic):
+    """With the distance the pairs need now (``reach``, below the cutoff: its head room for
+    growing radii), the list is kept for displacements up to (cutoff (1 + skin) - reach) / 2,
+    beyond jax-md's skin / 2, and still holds every pair within ``reach`` (the slow twin: all
+    pairs by hand); one step further it is rebuilt."""
+    x, h = _jittered(14 if dim == 2 else 8, dim)
+    cutoff, skin, reach = 2.5 * h, 0.25, 2.0 * h
+    ns = neighbours.allocate(jnp.asarray(x), cutoff, skin=skin, box=1.0 if periodic else None, periodic=periodic)
+    allowed = 0.5 * (cutoff * (1 + skin) - reach)
+    assert allowed > 0.5 * skin * cutoff * 1.5  # well past jax-md's own threshold
+    rng = np.random.default_rng(3)
+    step = rng.normal(size=x.shape)
+    step /= np.linalg.norm(step, axis=1, keepdims=True)
+    update = jax.jit(lambda s, y, r: neighbours.update(s, y, r))
+    for frac, kept in ((0.97, True), (1.03, False)):
+        y = x + frac * allowed * step  # every particle moves frac * allowed
+        if periodic:
+            y = np.mod(y, 1.0)
+        got = update(ns, jnp.asarray(y), jnp.asarray(reach))
+        same = np.array_equal(np.asarray(got.nbrs.reference_position), np.asarray(ns.nbrs.reference_position))
+        assert same == kept
+        assert not bool(neighbours.overflowed(got))
+        idx = np.asarray(got.idx)
+        for i in range(len(y)):
+            dd = y - y[i]
+            if periodic:
+                dd -= np.round(dd)
+            want = set(np.where((np.sum(dd**2, 1) < reach * reach) & (np.arange(len(y)) != i))[0])
+            row = idx[i]
+            assert want <= set(row[row < len(y)]), f"particle {i} misses {want - set(row)} (kept={kept})"
+    # without reach (or with the cutoff itself) the update is jax-md's: rebuilt at 0.97 allowed
+    y = x + 0.97 * allowed * step
+    if periodic:
+        y = np.mod(y, 1.0)
+    for r in (None, jnp.asarray(cutoff)):
+        got = update(ns, jnp.asarray(y), r) if r is not None else neighbours.update(ns, jnp.asarray(y))
+        assert not np.array_equal(np.asarray(got.nbrs.reference_position), np.asarray(ns.nbrs.reference_position))
+
+
 def test_overflow_is_reported_and_reallocation_fixes_it():
     x, h = _jittered(12, 2)
     r = 1.6 * h
