@@ -16,7 +16,11 @@ size, each in its own process (its peak resident memory is its own):
   be compared (they must be equal).
 
 Run:  python experiments/neighbour_rebuild.py          (about 5 minutes on this 2-core CPU)
-Prints a markdown table; writes experiments/results/neighbour_rebuild.json.
+      python experiments/neighbour_rebuild.py --dims 3 --builders lpjax cells/2 --tag _cells
+Prints a markdown table; writes experiments/results/neighbour_rebuild{tag}.json. A builder
+``cells/Q`` is lpjax's build on cells of 1/Q of the cutoff (``dense_list.neighbor_list``'s
+``divisions``): its rows hold the same candidates as the others', in another order, which
+``row_sets`` (the checksum of the sorted rows) compares.
 """
 from __future__ import annotations
 
@@ -54,6 +58,12 @@ def run_one(dim, N, builder):
         disp = space.periodic(L)[0] if ns.periodic else space.free()[0]
         fn = partition.neighbor_list(disp, L, ns.cutoff, dr_threshold=ns.skin * ns.cutoff,
                                      capacity_multiplier=ns.capacity_multiplier, format=partition.Dense)
+    elif builder.startswith("cells/"):  # lpjax's build on cells of 1/q of the cutoff
+        from lpjax import dense_list
+        L = jnp.asarray(ns.box, st.x.dtype)
+        disp = space.periodic(L)[0] if ns.periodic else space.free()[0]
+        fn = dense_list.neighbor_list(disp, L, ns.cutoff, ns.skin * ns.cutoff, ns.capacity_multiplier,
+                                      divisions=int(builder.split("/")[1]))
     else:
         fn = ns.fn
     x = neighbours._shift(st.x, ns.origin, ns.periodic)
@@ -82,6 +92,7 @@ def run_one(dim, N, builder):
             "update_temp_MB": mem.temp_size_in_bytes / 1e6,
             "overflow": int(out.error.code),
             "checksum": int(np.sum(idx * (np.arange(idx.shape[1]) + 1))),
+            "row_sets": int(np.sum(np.sort(idx, axis=1) * (np.arange(idx.shape[1]) + 1))),
             "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -89,14 +100,19 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--one", nargs=3, metavar=("DIM", "N", "BUILDER"), help=argparse.SUPPRESS)
     ap.add_argument("--sizes", type=int, nargs="*", default=[10_000, 100_000])
+    ap.add_argument("--dims", type=int, nargs="*", default=[2, 3])
+    ap.add_argument("--builders", nargs="*", default=["jax-md", "lpjax"],
+                    help="jax-md, lpjax (the list lpjax allocates) or cells/Q (lpjax's build on cells of "
+                         "1/Q of the cutoff)")
+    ap.add_argument("--tag", default="", help="suffix of the JSON's name")
     a = ap.parse_args(argv)
     if a.one:
         print(json.dumps(run_one(int(a.one[0]), int(a.one[1]), a.one[2])))
         return 0
     rows = []
-    for dim in (2, 3):
+    for dim in a.dims:
         for N in a.sizes:
-            for builder in ("jax-md", "lpjax"):
+            for builder in a.builders:
                 p = subprocess.run([sys.executable, __file__, "--one", str(dim), str(N), builder],
                                    capture_output=True, text=True)
                 if p.returncode != 0:
@@ -116,13 +132,16 @@ def main(argv=None):
             print(f"| {r['dim']} | {r['N']} | {r['builder']} | failed: {r['error']} |")
             continue
         twin = [q for q in rows if q.get("dim") == r["dim"] and q.get("N") == r["N"] and q is not r and "error" not in q]
-        same = "yes" if twin and twin[0]["checksum"] == r["checksum"] and twin[0]["M"] == r["M"] else "-"
+        key = "row_sets" if r["builder"].startswith("cells/") or twin and twin[0]["builder"].startswith("cells/") \
+            else "checksum"  # another cell size: the same candidates, in another order
+        same = "yes" if twin and twin[0][key] == r[key] and twin[0]["M"] == r["M"] else "-"
         print(f"| {r['dim']} | {r['N']} | {r['builder']} | {r['M']} | {r['rebuild_s']:.3g} | {r['allocate_s']:.3g} | "
               f"{r['update_temp_MB']:.0f} | {r['peak_rss_MiB']:.0f} | {same} |")
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "neighbour_rebuild.json").write_text(json.dumps(
+    (RESULTS / f"neighbour_rebuild{a.tag}.json").write_text(json.dumps(
         {"machine": platform.node(), "processor": platform.processor(), "date": time.strftime("%Y-%m-%d"),
-         "command": "python experiments/neighbour_rebuild.py", "rows": rows}, indent=1))
+         "command": " ".join(["python experiments/neighbour_rebuild.py"] + (argv or sys.argv[1:])), "rows": rows},
+        indent=1))
     return 0
 
 

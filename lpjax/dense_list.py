@@ -29,12 +29,20 @@ radii, makes rebuilds about half as frequent (docs/performance.md).
 ``tests/test_neighbours.py`` checks the list against jax-md's own, in 2D and 3D, periodic
 and free, and checks that the overflow bits are set.
 
+With ``divisions`` q > 1 the cells are 1/q of the cutoff (plus skin) and a particle's
+candidates come from the (2 q + 1)^d cells around its own: the same candidates per row, in
+another order, from fewer distance tests. lpjax uses q = 2 in 3D, where a rebuild at 1e5
+particles went from 11.1 s to 6.6 s and its temporaries from 344 MB to 50 MB
+(docs/performance.md, "Half-size cells in 3D").
+
 It relies on jax-md 0.2.29's internals (``cell_list``, ``_neighboring_cells_arr``,
 ``NeighborList``, ``PartitionError``), which is why jax-md is pinned. It covers only
 what lpjax uses: a Dense format, self excluded, a cell list at least three cells wide,
 and no fractional coordinates or per-call box.
 """
 from __future__ import annotations
+
+import itertools
 
 import jax
 import jax.numpy as jnp
@@ -44,15 +52,24 @@ from jax_md import partition, space
 i32 = jnp.int32
 
 
-def _candidates(cl, position, width: int, cutoff_sq, metric_sq):
+def _shifts(dim: int, divisions: int):
+    """Offsets of the neighbouring cells: jax-md's 3^d (``_neighboring_cells_arr``, in its
+    order) for cells of the cutoff, (2 q + 1)^d for cells of 1/q of it."""
+    if divisions == 1:
+        return partition._neighboring_cells_arr(dim)
+    r = range(-divisions, divisions + 1)
+    return jnp.array(list(itertools.product(r, repeat=dim)), i32)
+
+
+def _candidates(cl, position, width: int, cutoff_sq, metric_sq, divisions: int = 1):
     """The Dense list of width ``width`` from cell list ``cl``, and the largest occupancy
     (jax-md's ``cell_list_candidate_fn``, ``mask_self_fn`` and ``prune_neighbor_list_dense``
-    in one pass per neighbouring cell)."""
+    in one pass per neighbouring cell; cells of 1/``divisions`` of the cutoff)."""
     N, dim = position.shape
     cc = cl.id_buffer.shape[dim]
     buf_shape = cl.id_buffer.shape[:dim]
     cells_per_side = jnp.array(buf_shape[::-1], i32)
-    shifts = partition._neighboring_cells_arr(dim)
+    shifts = _shifts(dim, divisions)
     hash_mult_vals = [1]
     for i in range(1, dim):
         hash_mult_vals.append(hash_mult_vals[-1] * buf_shape[dim - i])
@@ -83,16 +100,24 @@ def _candidates(cl, position, width: int, cutoff_sq, metric_sq):
 
 def has_cells(box, r_cutoff: float, dr_threshold: float) -> bool:
     """jax-md's test for a cell list: every side holds three cells of r_cutoff +
-    dr_threshold (in float32, as jax-md computes it)."""
+    dr_threshold (in float32, as jax-md computes it). Then it also holds 2 q + 1 cells of
+    1/q of that, so no neighbouring cell is visited twice."""
     return bool(jnp.all(r_cutoff + dr_threshold < partition.f32(box) / 3.0))
 
 
 def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
-                  capacity_multiplier: float = 1.25) -> partition.NeighborListFns:
+                  capacity_multiplier: float = 1.25, divisions: int = 1) -> partition.NeighborListFns:
     """Dense neighbour-list functions equal to ``partition.neighbor_list(displacement, box,
     r_cutoff, dr_threshold, capacity_multiplier=..., format=Dense)`` with a cell list (the
     box at least three cells of r_cutoff + dr_threshold wide), built lean (module
-    docstring)."""
+    docstring).
+
+    ``divisions`` q > 1: cells of 1/q of r_cutoff + dr_threshold, and the (2 q + 1)^d cells
+    around a particle's. The list holds the same candidates per row, in another order, and
+    its distance tests shrink from 3^d C slots a particle to (2 q + 1)^d C_q, C_q about
+    C / q^d: 1500 rather than 2592 in 3D at q = 2 (docs/performance.md, "Half-size cells in 3D")."""
+    if not (isinstance(divisions, int) and divisions >= 1):
+        raise ValueError(f"divisions must be an integer >= 1; got {divisions!r}")
     box = partition.f32(lax.stop_gradient(box))
     r_cutoff = lax.stop_gradient(r_cutoff)
     dr_threshold = lax.stop_gradient(dr_threshold)
@@ -104,8 +129,8 @@ def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
     if not has_cells(box, r_cutoff, dr_threshold):
         raise ValueError(f"box {box.tolist()} is under three cells of {float(cutoff):.4g} wide: "
                          "jax-md's list then takes all pairs, which this one does not build")
-    cl_fn = partition.cell_list(box, cutoff, capacity_multiplier)
-    build = jax.jit(_candidates, static_argnums=(2, 4))
+    cl_fn = partition.cell_list(box, cutoff / divisions, capacity_multiplier)
+    build = jax.jit(_candidates, static_argnums=(2, 4, 5))
 
     def make(position, err, cl, idx, occupancy, max_occupancy):
         err = err.update(partition.PEC.CELL_LIST_OVERFLOW, cl.did_buffer_overflow)
@@ -116,15 +141,15 @@ def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
     def allocate_fn(position, extra_capacity: int = 0):
         N, dim = position.shape
         cl = cl_fn.allocate(position, extra_capacity=extra_capacity)
-        width = 3 ** dim * cl.cell_capacity
-        idx, occupancy = build(cl, position, width, cutoff_sq, metric_sq)
+        width = (2 * divisions + 1) ** dim * cl.cell_capacity
+        idx, occupancy = build(cl, position, width, cutoff_sq, metric_sq, divisions)
         max_occupancy = min(int(occupancy * capacity_multiplier + extra_capacity), width, N - 1)
         err = partition.PartitionError(jnp.zeros((), jnp.uint8))
         return make(position, err, cl, idx[:, :max_occupancy], occupancy, max_occupancy)
 
     def rebuild(position, nbrs):
         cl = cl_fn.update(position, nbrs.cell_list_capacity)
-        idx, occupancy = _candidates(cl, position, nbrs.max_occupancy, cutoff_sq, metric_sq)
+        idx, occupancy = _candidates(cl, position, nbrs.max_occupancy, cutoff_sq, metric_sq, divisions)
         return make(position, nbrs.error, cl, idx, occupancy, nbrs.max_occupancy)
 
     def update_fn(position, nbrs, reach=None):

@@ -143,6 +143,9 @@ def allocate(x, radius, *, skin: float = 0.25, capacity_multiplier: float = 1.5,
                         periodic, float(capacity_multiplier))
 
 
+CELL_DIVISIONS = {2: 1, 3: 2}  # cells of 1/q of the cutoff (lpjax.dense_list; docs/performance.md)
+
+
 @functools.lru_cache(maxsize=64)
 def _list_fn(periodic, boxv, cutoff, dr_threshold, capacity_multiplier, dtype):
     """One jax-md list function per description: a set reallocated with the same box,
@@ -153,7 +156,9 @@ def _list_fn(periodic, boxv, cutoff, dr_threshold, capacity_multiplier, dtype):
     if dense_list.has_cells(L, cutoff, dr_threshold):
         # jax-md's Dense list, built one neighbouring cell at a time (the same list; the
         # one-piece build held 14 GB in 3D at 1e5 particles: lpjax.dense_list)
-        return dense_list.neighbor_list(displacement, L, cutoff, dr_threshold, capacity_multiplier)
+        # in 3D on cells of half the cutoff: the same candidates, 1.4 to 1.7 times faster to build
+        return dense_list.neighbor_list(displacement, L, cutoff, dr_threshold, capacity_multiplier,
+                                        divisions=CELL_DIVISIONS.get(len(boxv), 1))
     return partition.neighbor_list(displacement, L, cutoff, dr_threshold=dr_threshold,
                                    capacity_multiplier=capacity_multiplier, format=partition.Dense,
                                    disable_cell_list=False)

@@ -78,6 +78,43 @@ def test_cell_by_cell_list_is_jax_mds_dense_list_index_for_index(dim, periodic):
     assert jax.tree.structure(again) == jax.tree.structure(ns)
 
 
+@pytest.mark.parametrize("dim,periodic", [(2, False), (2, True), (3, False), (3, True)])
+def test_half_size_cells_give_the_same_candidates(dim, periodic):
+    """Cells of half the cutoff and their 5^d neighbours (``divisions=2``) hold, row by row,
+    the same candidates as jax-md's cells of the cutoff and their 3^d neighbours (the
+    index-for-index twin of jax-md above), at allocation and after a rebuild, with the same
+    width; and a squeeze overflows both buffers, and says so."""
+    from jax_md import space
+
+    from lpjax import dense_list
+
+    x, h = _jittered(16 if dim == 2 else 9, dim)
+    x = jnp.asarray(x)
+    L = jnp.ones(dim)
+    disp = space.periodic(L)[0] if periodic else space.free()[0]
+    cutoff, skin = 2.1 * h, 0.5 * h
+    one = dense_list.neighbor_list(disp, L, cutoff, skin, 1.5)
+    two = dense_list.neighbor_list(disp, L, cutoff, skin, 1.5, divisions=2)
+    a, b = one.allocate(x), two.allocate(x)
+    assert b.cell_list_capacity < a.cell_list_capacity
+    rng = np.random.default_rng(2)
+    moved = x + 0.4 * h * jnp.asarray(rng.uniform(-1, 1, x.shape))  # past skin / 2: rebuilt
+    if periodic:
+        moved = jnp.mod(moved, 1.0)
+    update = jax.jit(lambda nb, y: nb.update(y))
+    for ra, rb in ((a, b), (update(a, moved), update(b, moved))):
+        assert ra.idx.shape == rb.idx.shape
+        assert int(ra.error.code) == int(rb.error.code) == 0
+        ia, ib = np.asarray(ra.idx), np.asarray(rb.idx)
+        for i in range(len(x)):
+            assert np.array_equal(np.sort(ia[i]), np.sort(ib[i])), f"row {i}"
+    assert not np.array_equal(np.asarray(update(b, moved).reference_position), np.asarray(x))  # it rebuilt
+    squeezed = 0.5 + 0.45 * (x - 0.5)
+    assert int(update(b, squeezed).error.code) & 1
+    with pytest.raises(ValueError, match="divisions must be an integer >= 1"):
+        dense_list.neighbor_list(disp, L, cutoff, skin, 1.5, divisions=0)
+
+
 @pytest.mark.parametrize("dim,periodic", [(2, False), (2, True), (3, False)])
 def test_update_given_the_pairs_reach_keeps_the_list_longer_and_complete(dim, periodic):
     """With the distance the pairs need now (``reach``, below the cutoff: its head room for
