@@ -83,7 +83,7 @@ def test_half_size_cells_give_the_same_candidates(dim, periodic):
     """Cells of half the cutoff and their 5^d neighbours (``divisions=2``) hold, row by row,
     the same candidates as jax-md's cells of the cutoff and their 3^d neighbours (the
     index-for-index twin of jax-md above), at allocation and after a rebuild, with the same
-    width; and a squeeze overflows both buffers, and says so."""
+    width; a squeeze overflows the list, and says so."""
     from jax_md import space
 
     from lpjax import dense_list
