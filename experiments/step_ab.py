@@ -11,8 +11,9 @@ Here both packages (this checkout's ``lpjax`` and the other one, imported under 
 name; its modules import each other relatively) build bench_nd.py's problem and compile
 the solver's chunk (``solver_nd._chunk_fn``: the steps with the stable dt, the neighbour
 update and the checks), and counts the steps that rebuilt the neighbour list (the same
-steps one at a time). The rounds then alternate A, B, A, B, ...; each times three calls
-of the chunk from the same initial state and keeps their median. Both run the same steps,
+steps one at a time). The rounds then alternate A, B, A, B, ...; each makes one untimed
+call of the chunk, then times three from the same initial state and keeps their median
+(bench_nd._median_time). Both run the same steps,
 the same rebuilds among them. Writes experiments/results/step_ab_{dim}d_N{N}_o{order}_{precision}.json.
 """
 from __future__ import annotations
@@ -27,7 +28,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
-from bench_nd import _problem  # noqa: E402 (this directory is on sys.path)
+from bench_nd import _median_time, _problem  # noqa: E402 (this directory is on sys.path)
 
 OUT = Path(__file__).parent / "results"
 
@@ -64,15 +65,6 @@ def build(pkg, dim, N, order, precision, chunk):
             "K": K, "M": int(nset.nbrs.idx.shape[1]), "x": x, "n": int(st.n)}
 
 
-def median_call(f, n=3):
-    ts = []
-    for _ in range(n):
-        t0 = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t0)
-    return statistics.median(ts)
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("other")
@@ -89,7 +81,7 @@ def main():
     times = {k: [] for k in pk}
     for r in range(a.rounds):
         for k in pk:
-            times[k].append(median_call(b[k]["call"]))
+            times[k].append(_median_time(b[k]["call"], n=3))
         print(f"round {r}: " + ", ".join(f"{k} {times[k][-1]:.3f} s" for k in pk), flush=True)
     res = {"problem": f"bench_nd {a.dim}D", "N": b["now"]["n"], "order": a.order, "precision": a.precision,
            "chunk": a.chunk, "other": a.other, "max_position_difference_after_chunk": dx,

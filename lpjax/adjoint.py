@@ -45,7 +45,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import LPError, NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, search_radius, step_reach
+from .pairs import STEP_SLACK, check_kappa, search_radius
 from .solver import check_numerics, normalize_limiter
 from .solver_nd import CUTOFF_MARGIN, FIELDS, _gravity
 from .state import Particles
@@ -172,12 +172,13 @@ class LPSolver(diffrax.AbstractSolver):
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
                                gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
                                kappa=p.kappa, dissipation=p.dissipation)
-        nset1 = neighbours.update(st.nset, new.x, step_reach(new.volume, new.dim, p.kappa))
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
+        reach = STEP_SLACK * jnp.max(r1)  # what the next step's pairs need (pairs.step_reach)
+        nset1 = neighbours.update(st.nset, new.x, reach)
         lo = jnp.asarray(st.nset.origin, new.x.dtype)
         hi = lo + jnp.asarray(st.nset.box, new.x.dtype)
         overflow = (neighbours.overflowed(nset1) | (info.pair_count > p.K)
-                    | (STEP_SLACK * jnp.max(r1) > st.nset.cutoff)
+                    | (reach > st.nset.cutoff)
                     | jnp.any(new.x < lo) | jnp.any(new.x >= hi))
         fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
                          for f in FIELDS])  # (4, N)
