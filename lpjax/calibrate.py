@@ -325,13 +325,26 @@ def _row_jacobian(theta, arrays, plan, rho0, intensity, outputs):
     """Predictions ``outputs`` (indices into OBSERVABLES), their Jacobian with respect to
     all four coefficients theta = (gamma, n, c0, gruneisen) (reverse mode: one backward
     pass per output, whatever the number of coefficients) and the status: one compiled
-    function for every row, iteration and choice of fitted parameters."""
+    function for every row, iteration and choice of fitted parameters.
+
+    One output (the splash velocity, the default) takes one pullback of ``jax.vjp``;
+    ``jax.jacrev`` would ``vmap`` that pullback over a batch of one, and tracing the
+    batched backward pass of the checkpointed loop made the function 15% dearer to
+    build (trace and lower 50 s against 43 s, XLA compile 56 s against 48 s on the
+    test scene; docs/calibration.md). Several outputs keep ``jacrev``'s batch."""
     def f(th):
         y, status = _predict(arrays, plan, rho0, dict(zip(PARAMETERS, th)), intensity)
-        y = y[jnp.asarray(outputs)]
+        return y[jnp.asarray(outputs)], status
+
+    if len(outputs) == 1:
+        y, pullback, status = jax.vjp(f, theta, has_aux=True)
+        return y, pullback(jnp.ones_like(y))[0][None, :], status
+
+    def f_aux(th):
+        y, status = f(th)
         return y, (y, status)
 
-    J, (y, status) = jax.jacrev(f, has_aux=True)(theta)
+    J, (y, status) = jax.jacrev(f_aux, has_aux=True)(theta)
     return y, J, status
 
 

@@ -46,6 +46,7 @@ import itertools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 from jax_md import partition, space
 
@@ -98,6 +99,24 @@ def _candidates(cl, position, width: int, cutoff_sq, metric_sq, divisions: int =
     return out, jnp.max(filled)
 
 
+def _cell_list_fns(box, minimum_cell_size, cl_fn):
+    """jax-md's cell-list allocation (``cl_fn.allocate``) as two jitted functions: the
+    fullest cell's count (``partition._estimate_cell_capacity`` before its multiplier, on
+    the same cell dimensions) and the cell list of a given capacity (``cl_fn.update``, which
+    jax-md's allocate calls with that capacity). Dispatched eagerly, the allocation's
+    operations were each compiled on their own, for every new particle count: 2 to 7 s
+    of a small 2D run's compile time on this machine."""
+    box_np = np.asarray(box)
+    if box_np.ndim == 1:
+        box_np = box_np.reshape((1, -1))  # as partition.cell_list keeps it
+    min_np = np.asarray(minimum_cell_size)
+    dim = box_np.size
+    cell_size = partition._cell_dimensions(dim, box_np, min_np)[1]
+    fill = jax.jit(lambda x: jnp.max(partition.count_cell_filling(x, box_np, cell_size)))
+    place = jax.jit(cl_fn.update, static_argnums=1)
+    return fill, place
+
+
 def has_cells(box, r_cutoff: float, dr_threshold: float) -> bool:
     """jax-md's test for a cell list: every side holds three cells of r_cutoff +
     dr_threshold (in float32, as jax-md computes it). Then it also holds 2 q + 1 cells of
@@ -131,6 +150,7 @@ def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
                          "jax-md's list then takes all pairs, which this one does not build")
     cl_fn = partition.cell_list(box, cutoff / divisions, capacity_multiplier)
     build = jax.jit(_candidates, static_argnums=(2, 4, 5))
+    fill, place = _cell_list_fns(box, cutoff / divisions, cl_fn)
 
     def make(position, err, cl, idx, occupancy, max_occupancy):
         err = err.update(partition.PEC.CELL_LIST_OVERFLOW, cl.did_buffer_overflow)
@@ -140,7 +160,9 @@ def neighbor_list(displacement, box, r_cutoff: float, dr_threshold: float,
 
     def allocate_fn(position, extra_capacity: int = 0):
         N, dim = position.shape
-        cl = cl_fn.allocate(position, extra_capacity=extra_capacity)
+        # jax-md's cl_fn.allocate(position, extra_capacity), in two compiled programs
+        # rather than some 20 eagerly dispatched operations (each compiled on its own)
+        cl = place(position, int(int(fill(position)) * capacity_multiplier) + extra_capacity)
         width = (2 * divisions + 1) ** dim * cl.cell_capacity
         idx, occupancy = build(cl, position, width, cutoff_sq, metric_sq, divisions)
         max_occupancy = min(int(occupancy * capacity_multiplier + extra_capacity), width, N - 1)

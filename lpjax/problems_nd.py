@@ -178,6 +178,21 @@ def gas_in_box(n=20, *, gamma=1.4, p_inf=0.0, precision="float64"):
                      meta={"gamma": gamma, "p_inf": p_inf})
 
 
+def line_sod(n=100, *, gamma=1.4, precision="float64"):
+    """Sod's shock tube on a single row of n particles between walls at x = 0 and x = 1,
+    the diaphragm at 0.5, no free surfaces: every fit matrix is rank one (all pairs on the
+    line), the degenerate neighbourhood of tests/test_sweep.py's fallback test."""
+    n = _n(n)
+    h = 1.0 / n
+    x, _ = lattice((n, 1), (0, 0), (1, h))
+    left = x[:, 0] < 0.5
+    eos = PolytropicGas(gamma)
+    st = make_state(x, np.where(left, 1.0, 0.125), np.zeros_like(x), np.where(left, 1.0, 0.1),
+                    h * h, precision, eos)
+    return ProblemND(st, eos, None, "line-sod", surfaces=False,
+                     walls=Walls.box((0.0, 0.0), (1.0, h), sides=["x-", "x+"]), meta={"gamma": gamma})
+
+
 def wall_reflection(n=40, *, rows=10, u0=1.0, rho0=1.0, P0=3.0, gamma=1.4, precision="float64"):
     """Gas moving at -u0 in a closed channel [0, 1] x [0, rows / n]: a shock reflects off
     the wall x = 0 (the Riemann problem of the state against its mirror image, exact in

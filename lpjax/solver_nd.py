@@ -130,11 +130,18 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, ka
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
                                wide=wide, wide_capacity=B)
     if K is None:
-        cand = neighbours.candidates(nset)
-        cnt = int(jnp.max(compact(state.x, jnp.asarray(r * STEP_SLACK, state.x.dtype),
-                                  cand, cand.idx.shape[1], box).count))
+        cnt = int(_most_pairs(state.x, jnp.asarray(r * STEP_SLACK, state.x.dtype), neighbours.candidates(nset), box))
         K = max(8, int(math.ceil(1.3 * cnt)) + 2)
     return nset, K
+
+
+@functools.partial(jax.jit, static_argnums=3)
+def _most_pairs(x, radius, cand, box):
+    """The largest pair count among all of ``cand``'s candidates (:func:`compact` with K = M),
+    as one compiled program: dispatched eagerly, its operations were each compiled on their
+    own at every allocation with new shapes (more than 10 s of a small 2D run's compile
+    time on this machine)."""
+    return jnp.max(compact(x, radius, cand, cand.idx.shape[1], box).count)
 
 
 @functools.lru_cache(maxsize=32)

@@ -30,14 +30,25 @@ def model():
 
 
 def test_rollout_reproduces_the_forward_run(model):
-    """The diffrax rollout takes the forward run's steps and lands on its state."""
-    y, _, status = calibrate.row_jacobian(model, TRUE, INTENSITY.max(), outputs=(0, 1))
+    """The diffrax rollout takes the forward run's steps and lands on its state. Both
+    observables' Jacobian (jax.jacrev's batch of pullbacks) has the splash velocity's row
+    of the one-output Jacobian (one jax.vjp pullback). The two are separately compiled
+    programs that sum in different orders, so they agree to round-off grown over the run,
+    as the vmapped rows do (test_vmapped_rows_equal_the_rows_one_by_one); a wrong pullback
+    is off by orders of magnitude."""
+    y, J, status = calibrate.row_jacobian(model, TRUE, INTENSITY.max(), outputs=(0, 1))
     adjoint.check(status)
     fwd = model.forward.state
     assert int(status.steps) == model.forward.steps
     assert abs(float(status.t) - T_END) < 1e-15
     assert abs(y[0] - float(fwd.u[:, 1].max())) < 1e-12 * abs(y[0])
     assert abs(y[1] - (float(fwd.x[:, 1].max()) - float(model.arrays.y_top))) < 1e-12
+    y0, J0, _ = calibrate.row_jacobian(model, TRUE, INTENSITY.max())
+    assert y0.shape == (1,) and abs(y0[0] - y[0]) <= 1e-12 * abs(y[0])
+    for name in calibrate.PARAMETERS:
+        assert J[name].shape == (2,) and J0[name].shape == (1,)
+        assert abs(J0[name][0] - J[name][0]) <= 1e-6 * abs(J[name][0]), (name, J0[name][0], J[name][0])
+        assert J[name][1] != 0.0, name  # the lift height responds to every coefficient
 
 
 def test_splash_gradient_matches_central_differences(model):

@@ -233,18 +233,11 @@ def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
     (geometry._pseudo_inverse). The row is then a first-order 1D scheme: Sod's L1 density
     error at t = 0.2 is 0.0202 at 100 particles, against 0.0174 for the 1D solver at first
     order (docs/verify/sod.json); before the fallback the particles got no fluxes at all."""
-    from lpjax.eos import PolytropicGas
     from lpjax.riemann_exact import ExactRiemannSolver, Side
-    from lpjax.walls import Walls
 
-    n, h = 100, 0.01
-    x, _ = problems_nd.lattice((n, 1), (0, 0), (1, h))
-    left = x[:, 0] < 0.5
-    eos = PolytropicGas(1.4)
-    st = problems_nd.make_state(x, np.where(left, 1.0, 0.125), np.zeros_like(x), np.where(left, 1.0, 0.1),
-                                h * h, "float64", eos)
-    prob = solver_nd.ProblemND(st, eos, None, "line-sod", surfaces=False,
-                               walls=Walls.box((0.0, 0.0), (1.0, h), sides=["x-", "x+"]))
+    n = 100
+    prob = problems_nd.line_sod(n)
+    assert prob.state.n == n and np.ptp(np.asarray(prob.state.x[:, 1])) == 0.0
     res = solver_nd.run(prob, 0.2)
     assert res.diagnostics["ill_conditioned"] == (n - 2) * res.steps  # the end particles' wall ghosts span 2D
     assert np.abs(np.asarray(res.state.u[:, 1])).max() < 1e-15  # nothing moves off the line (round-off)
