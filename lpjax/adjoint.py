@@ -171,7 +171,8 @@ class LPSolver(diffrax.AbstractSolver):
                                order=p.order, limiter=p.limiter, K=p.K, box=None,
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
                                gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
-                               kappa=p.kappa, dissipation=p.dissipation)
+                               kappa=p.kappa, dissipation=p.dissipation,
+                               scan_sweeps=False)  # reverse mode is faster through unrolled sweeps
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         reach = STEP_SLACK * jnp.max(r1)  # what the next step's pairs need (pairs.step_reach)
         nset1 = neighbours.update(st.nset, new.x, reach)

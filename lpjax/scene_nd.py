@@ -422,7 +422,8 @@ def run_scene(cfg: Mapping, problem, *, diagnostic, frame, history_plot, history
          **{k: v for k, v in hist[-1].items() if k not in ("t", "step")}, **headline,
          "steps": int(result.steps), "mass_rel_change": float(c["mass_rel_change"]),
          "energy_rel_drift": float(c["energy_rel_drift"]),
-         "reallocations": result.diagnostics["reallocations"], "wall_time_s": float(result.wall_time),
+         "reallocations": result.diagnostics["reallocations"],
+         "reallocation_causes": result.diagnostics["reallocation_causes"], "wall_time_s": float(result.wall_time),
          "history": hist, "run_dir": str(run_dir), "total_time_s": _time.perf_counter() - w0}
     (run_dir / "summary.json").write_text(json.dumps(h, indent=2) + "\n")
     if echo:

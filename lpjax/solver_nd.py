@@ -7,10 +7,11 @@ clamped to land on the next output time), runs the Strang sweeps on it and updat
 jax-md list (a no-op unless a particle moved more than half the skin). After each step the
 scan checks, in order: the jax-md buffer overflowed, a particle had more pairs than the
 K slots, a search radius outgrew the list's cutoff, a particle left the cell-list box
-(status 3: the step is discarded, the host reallocates from the last good state and goes
-on), a value is not finite (status 1) or the fallback ladder failed (status 2): the run
-stops with :class:`~lpjax.errors.NonFiniteStateError` /
-:class:`~lpjax.errors.NonPhysicalStateError` naming the step, time and particle.
+(status 3: the step is discarded, the host reallocates from the last good state, with more
+head room in what was outgrown (:class:`Headroom`), and goes on), a value is not finite
+(status 1) or the fallback ladder failed (status 2): the run stops with
+:class:`~lpjax.errors.NonFiniteStateError` / :class:`~lpjax.errors.NonPhysicalStateError`
+naming the step, time and particle.
 """
 from __future__ import annotations
 
@@ -32,6 +33,52 @@ from .state import Particles, totals
 
 FIELDS = ("x", "V", "u", "P")
 CUTOFF_MARGIN = 1.25  # the list's cutoff is this times the largest radius at allocation
+# What made a chunk stop for a reallocation (bit b of its cause): in diagnostics
+# "reallocation_causes", counted by name.
+REGROW = ("list buffer", "pair slots", "search radius", "cell-list box")
+LIST_BUFFER, PAIR_SLOTS, SEARCH_RADIUS, CELL_BOX = (1 << b for b in range(len(REGROW)))
+
+
+@dataclass(frozen=True)
+class Headroom:
+    """The head room a neighbour set is allocated with, grown geometrically at each
+    reallocation by what was outgrown.
+
+    Every reallocation changes the list's static shapes, so the chunk is compiled again
+    (seconds to a minute; most of a small run's time). A set outgrown once is likely to
+    be outgrown again (radii that follow a gas expanding, a region compressing), so the
+    part that overflowed gets more room each time, as a growing array doubles:
+
+    - ``margin``, the cutoff over the largest radius (CUTOFF_MARGIN at first): a radius
+      outgrew it. Times 2^(1/d) (twice the candidates), up to 4^(1/d) CUTOFF_MARGIN
+      (four times the candidates of the first allocation).
+    - ``capacity``, jax-md's capacity multiplier of the list and its cells: the list
+      buffer overflowed. Times 1.5, up to 3.375.
+    - ``box_margin``, the free-space cell-list box's margin beyond the particles, in
+      list reaches: a particle left it. Doubled, up to 8.
+    A set outgrown again within one step of its allocation grows past those bounds (the
+    margin times 1.5), so that a run always gets on. The pair slots K are sized from the
+    pair count seen (:func:`run`).
+    """
+
+    margin: float = CUTOFF_MARGIN
+    capacity: float = 1.5
+    box_margin: float = 0.5
+
+    def grown(self, why: int, dim: int, steps: int) -> "Headroom":
+        """The head room after a stop for the REGROW bits ``why``, ``steps`` steps after
+        the last allocation."""
+        m, c, b = self.margin, self.capacity, self.box_margin
+        if steps == 0:  # outgrown within one step: no bound, or a run could stall
+            return Headroom(1.5 * m if why & SEARCH_RADIUS else m, 1.5 * c if why & LIST_BUFFER else c,
+                            2.0 * b if why & CELL_BOX else b)
+        if why & SEARCH_RADIUS:
+            m = max(m, min(m * 2.0 ** (1.0 / dim), CUTOFF_MARGIN * 4.0 ** (1.0 / dim)))
+        if why & LIST_BUFFER:
+            c = max(c, min(c * 1.5, 3.375))
+        if why & CELL_BOX:
+            b = max(b, min(2.0 * b, 8.0))
+        return Headroom(m, c, b)
 
 
 @dataclass
@@ -105,8 +152,8 @@ class ResultND:
 WIDE_RATIO = 2.0  # radii above this times the 90th percentile make their particles "wide"
 
 
-def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, kappa=None):
-    """A neighbour set and pair capacity K for ``state``.
+def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Headroom(), kappa=None):
+    """A neighbour set and pair capacity K for ``state``, with the head room ``headroom``.
 
     The cutoff covers STEP_SLACK r_i of every particle but the wide ones (lpjax.neighbours):
     those whose radius is above WIDE_RATIO times the 90th percentile, or above what a
@@ -114,11 +161,11 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, ka
     shapes, and so the compiled chunk, survive small changes).
     """
     r = np.asarray(search_radius(state.volume, state.dim, kappa, box=box))
-    reach = margin * STEP_SLACK * r
+    reach = headroom.margin * STEP_SLACK * r
     q = float(np.quantile(r, 0.9))
     cutoff = float(reach.max())
     if r.max() > WIDE_RATIO * q:
-        cutoff = margin * STEP_SLACK * WIDE_RATIO * q
+        cutoff = headroom.margin * STEP_SLACK * WIDE_RATIO * q
     if box is not None:  # a periodic cell list needs three cells of cutoff (1 + skin) per side
         room = float(np.min(box)) / 3.0 * (1.0 - 1e-9)
         cutoff = min(cutoff, room / (1.0 + skin))
@@ -128,7 +175,8 @@ def _allocate(state: Particles, box, K=None, skin=0.25, margin=CUTOFF_MARGIN, ka
     wide = np.flatnonzero(reach > cutoff)
     B = 0 if wide.size == 0 else 1 << int(math.ceil(math.log2(max(wide.size, 8))))
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
-                               wide=wide, wide_capacity=B)
+                               wide=wide, wide_capacity=B, capacity_multiplier=headroom.capacity,
+                               margin=headroom.box_margin)
     if K is None:
         cnt = int(_most_pairs(state.x, jnp.asarray(r * STEP_SLACK, state.x.dtype), neighbours.candidates(nset), box))
         K = max(8, int(math.ceil(1.3 * cnt)) + 2)
@@ -152,7 +200,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
         tol = _finish_tol(t_stop, t.dtype)
 
         def body(carry, _):
-            (state, nset, t, status, fstep, fpart, ffield, k, nlow, nzero, nill, nsurf, pmax, par, ein) = carry
+            (state, nset, t, status, fstep, fpart, ffield, k, nlow, nzero, nill, nsurf, pmax, par, ein, why) = carry
             active = (status == 0) & (t_stop - t > tol)
 
             def advance(_):
@@ -177,12 +225,14 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 
             new, info, nset1, dt, dE = jax.lax.cond(active, advance, hold, None)
             r1 = search_radius(new.volume, new.x.shape[1], kappa, box=box)
-            regrow = (neighbours.overflowed(nset1) | (info.pair_count > K)
-                      | (STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, r1)) > nset.cutoff))
+            outgrown = [neighbours.overflowed(nset1), info.pair_count > K,
+                        STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, r1)) > nset.cutoff]
             if box is None:
                 lo = jnp.asarray(nset.origin, new.x.dtype)
                 hi = lo + jnp.asarray(nset.box, new.x.dtype)
-                regrow = regrow | jnp.any(new.x < lo) | jnp.any(new.x >= hi)
+                outgrown.append(jnp.any(new.x < lo) | jnp.any(new.x >= hi))
+            regrow = functools.reduce(jnp.logical_or, outgrown)
+            why_now = sum(jnp.where(c, 1 << b, 0) for b, c in enumerate(outgrown))  # REGROW bits
             fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
                              for f in FIELDS])  # (4, N)
             nonfinite = ~jnp.all(fin)
@@ -205,11 +255,12 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                      i32(nill + jnp.where(ok, jnp.sum(info.ill), 0)),
                      i32(jnp.maximum(nsurf, jnp.where(ok, jnp.sum(info.surface), 0))),
                      i32(jnp.maximum(pmax, jnp.where(ok | stop, info.pair_count, 0))),
-                     i32(jnp.where(ok, 1 - par, par)), ein + jnp.where(ok, dE, 0.0))
+                     i32(jnp.where(ok, 1 - par, par)), ein + jnp.where(ok, dE, 0.0),
+                     i32(jnp.where(stop, why_now, why)))
             return carry, None
 
         i0 = jnp.zeros((), jnp.int32)
-        carry0 = (state, nset, t, i0, i0, i0, i0, i0, i0, i0, i0, i0, i0, parity0, jnp.zeros((), t.dtype))
+        carry0 = (state, nset, t, i0, i0, i0, i0, i0, i0, i0, i0, i0, i0, parity0, jnp.zeros((), t.dtype), i0)
         carry, _ = jax.lax.scan(body, carry0, None, length=chunk)
         return carry
 
@@ -250,8 +301,8 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     lim = normalize_limiter(limiter)
     gravity = _gravity(problem.gravity, state.dim)
     dtype = state.x.dtype
-    margin = CUTOFF_MARGIN
-    nset, K = _allocate(state, box, margin=margin, kappa=kappa)
+    room = Headroom()
+    nset, K = _allocate(state, box, headroom=room, kappa=kappa)
     stops = sorted({float(s) for s in output_times if 0 < s < t_end} | {float(t_end)})
     pulse_args, energy_in = (), 0.0
     if problem.pulse is not None:
@@ -262,8 +313,10 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     init = _totals(state, eos, gravity)
     t = jnp.asarray(0.0, dtype)
     steps, parity = 0, jnp.asarray(0, jnp.int32)
+    since = 0  # steps since the last allocation
     diag = {"particle_steps_below_order": 0, "particle_steps_order0": 0, "ill_conditioned": 0,
-            "max_surface_particles": 0, "max_pairs": 0, "reallocations": 0, "K": K}
+            "max_surface_particles": 0, "max_pairs": 0, "reallocations": 0, "K": K,
+            "reallocation_causes": dict.fromkeys(REGROW, 0)}
     bar = progress_bar(t_end) if progress else None
     w0 = _time.perf_counter()
     snaps = []
@@ -274,10 +327,11 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
                                gravity, int(volume_closure), kappa, dissipation)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
-                (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein) = out
+                (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein, why) = out
                 energy_in += float(ein)
                 status = int(status)
                 steps += int(k)
+                since += int(k)
                 diag["particle_steps_below_order"] += int(nl)
                 diag["particle_steps_order0"] += int(nz)
                 diag["ill_conditioned"] += int(ni)
@@ -291,11 +345,13 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
                                                 + (" or behind a wall" if problem.walls is not None else ""))
                 if status == 3:  # a buffer or the box was outgrown: reallocate, go on
                     need = int(pm)  # includes the discarded step's pair count
-                    if int(k) == 0:  # outgrown again within one step: more head room
-                        margin *= 1.5
-                    nset, K = _allocate(state, box, K=None, margin=margin, kappa=kappa)
+                    room = room.grown(int(why), state.dim, since)
+                    nset, K = _allocate(state, box, headroom=room, kappa=kappa)
+                    since = 0
                     K = max(K, diag["K"], int(math.ceil(1.3 * need)) + 2 if need > diag["K"] else 0)
                     diag["reallocations"] += 1
+                    for b, name in enumerate(REGROW):
+                        diag["reallocation_causes"][name] += (int(why) >> b) & 1
                     diag["K"] = K
                 elif int(k) == 0 and float(ts - t_new) > float(_finish_tol(ts, dtype)):
                     raise NonPhysicalStateError(steps, float(t_new), -1, "time step collapsed to 0")

@@ -351,12 +351,20 @@ def kick(state: Particles, gravity, dt):
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
-         kappa: float | None = None, dissipation: str = "axis"):
+         kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
     :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
     ``dissipation``: "axis" or "normal", as in :func:`sweep`.
+
+    ``scan_sweeps``: with a traced parity the sweeps are one sweep in a ``lax.scan`` over
+    the sequence, so the step's program holds one sweep rather than 2 d - 1 (compile time
+    of a chunk 17 -> 13 s in 2D, 26 -> 13 s in 3D; the run's speed the same). False
+    unrolls them: reverse mode through the scan took 1.24 times as long as through the
+    unrolled sweeps (medians of four rounds), so a differentiated run
+    (:mod:`lpjax.adjoint`) unrolls (docs/performance.md, "One sweep in the step's
+    program").
 
     ``gravity`` (a static vector, or None: no gravity term in the step) enters as half
     kicks before and after the sweeps (Strang splitting of the source), which is exact
@@ -367,19 +375,28 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
 
     if base is None:
         base = step_pairs(state, cand, K, box, kappa)
-    lvl = jnp.full(state.n, order, jnp.int32)
-    ill = jnp.zeros(state.n, bool)
-    surf = jnp.zeros(state.n, bool)
-    cnt = jnp.zeros((), jnp.int32)
-    new = state
-    for axis, frac in traced_sequence(dim, parity):
+    carry = (state, jnp.full(state.n, order, jnp.int32), jnp.zeros(state.n, bool), jnp.zeros(state.n, bool),
+             jnp.zeros((), jnp.int32))
+
+    def one_sweep(carry, axis_frac):
+        new, lvl, ill, surf, cnt = carry
+        axis, frac = axis_frac
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                         step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa,
                         dissipation=dissipation)
-        lvl = jnp.minimum(lvl, si.level)
-        ill, surf = ill | si.ill, surf | si.surface
-        cnt = jnp.maximum(cnt, si.pair_count.astype(jnp.int32))
+        return (new, jnp.minimum(lvl, si.level), ill | si.ill, surf | si.surface,
+                jnp.maximum(cnt, si.pair_count.astype(jnp.int32))), None
+
+    seq = traced_sequence(dim, parity)
+    if isinstance(parity, int) or not scan_sweeps:  # the sweeps one after the other
+        for axis_frac in seq:
+            carry, _ = one_sweep(carry, axis_frac)
+    else:  # one sweep compiled, looped over the sequence
+        axes = jnp.stack([a for a, _ in seq])
+        fracs = jnp.asarray([f for _, f in seq], state.x.dtype)
+        carry, _ = jax.lax.scan(one_sweep, carry, (axes, fracs))
+    new, lvl, ill, surf, cnt = carry
     info = SweepInfo(lvl, ill, surf, cnt)
     if gravity is not None:
         new = kick(new, gravity, 0.5 * dt)

@@ -336,8 +336,35 @@ def test_vacuum_disk_conserves_and_reallocates():
     assert abs(c["momentum_x_rel_drift"]) < 1e-13 and abs(c["momentum_y_rel_drift"]) < 1e-13
     assert res.diagnostics["max_surface_particles"] > 0
     assert res.diagnostics["reallocations"] >= 1
+    # every stop for a reallocation was a radius outgrowing the list's cutoff
+    assert res.diagnostics["reallocation_causes"] == {"list buffer": 0, "pair slots": 0,
+                                                      "search radius": res.diagnostics["reallocations"],
+                                                      "cell-list box": 0}
     speed = np.linalg.norm(np.asarray(res.state.u), axis=1).max()
     assert 0.5 * np.sqrt(1.4) < speed < 2 * np.sqrt(1.4) / 0.4  # accelerating, below the escape speed
+
+
+def test_head_room_grows_with_what_was_outgrown():
+    """solver_nd.Headroom: the part of a set that was outgrown gets more room at each
+    reallocation, geometrically and within bounds; outgrown again within one step of its
+    allocation, it grows past them (a run must get on)."""
+    from lpjax.solver_nd import CELL_BOX, LIST_BUFFER, PAIR_SLOTS, SEARCH_RADIUS
+
+    h0 = solver_nd.Headroom()
+    for dim in (2, 3):
+        h = h0.grown(SEARCH_RADIUS, dim, steps=10)
+        assert h.margin == pytest.approx(h0.margin * 2 ** (1 / dim))  # twice the candidates
+        assert (h.capacity, h.box_margin) == (h0.capacity, h0.box_margin)
+        for _ in range(10):
+            h = h.grown(SEARCH_RADIUS, dim, steps=10)
+        assert h.margin == pytest.approx(h0.margin * 4 ** (1 / dim))  # at most four times
+        assert h.grown(SEARCH_RADIUS, dim, steps=0).margin == pytest.approx(1.5 * h.margin)  # past the bound
+    h = h0.grown(LIST_BUFFER | CELL_BOX, 2, steps=10)  # the list overflowed, a particle left the box
+    assert (h.margin, h.capacity, h.box_margin) == (h0.margin, 1.5 * h0.capacity, 2 * h0.box_margin)
+    for _ in range(10):
+        h = h.grown(LIST_BUFFER | CELL_BOX, 2, steps=10)
+    assert (h.capacity, h.box_margin) == (pytest.approx(3.375), 8.0)
+    assert h0.grown(PAIR_SLOTS, 2, steps=0) == h0  # pair slots: K is sized from the count seen, not here
 
 
 def test_bad_input_is_refused():
