@@ -44,9 +44,12 @@ def main():
     truth = {"gruneisen": 1.2, "c0": 100.0}
     model.make_plan(truth, np.array([1e11, 2e11, 4e11]))
     args = calibrate._row_inputs(model, truth, 4e11)
-    fn = jac_rev if how == "rev" else calibrate._row_jacobian  # lpjax's: one vjp pullback
+    if how == "rev":
+        fn, last = jac_rev, (0,)
+    else:  # lpjax's: one vjp pullback, the cotangent an argument
+        fn, last = calibrate._row_pullback, jnp.asarray([1.0, 0.0], args[0].dtype)
     t0 = time.perf_counter()
-    lowered = eqx.filter_jit(fn, compiler_options=lpjax.compiler.options()).lower(*args, (0,))
+    lowered = eqx.filter_jit(fn, compiler_options=lpjax.compiler.options()).lower(*args, last)
     t1 = time.perf_counter()
     lowered.compile()
     t2 = time.perf_counter()

@@ -321,31 +321,31 @@ def _predict(a: _Arrays, plan, rho0, theta, intensity):
     return jnp.stack([jnp.max(s.u[:, 1]), jnp.max(s.x[:, 1]) - a.y_top]), status
 
 
-def _row_jacobian(theta, arrays, plan, rho0, intensity, outputs):
-    """Predictions ``outputs`` (indices into OBSERVABLES), their Jacobian with respect to
-    all four coefficients theta = (gamma, n, c0, gruneisen) (reverse mode: one backward
-    pass per output, whatever the number of coefficients) and the status: one compiled
-    function for every row, iteration and choice of fitted parameters.
+def _row_pullback(theta, arrays, plan, rho0, intensity, cotangent):
+    """Both OBSERVABLES, their Jacobian with respect to all four coefficients theta =
+    (gamma, n, c0, gruneisen) contracted with ``cotangent`` (one reverse-mode pullback,
+    whatever the number of coefficients), and the status: one compiled function for
+    every row, iteration, choice of fitted parameters and of outputs.
 
-    One output (the splash velocity, the default) takes one pullback of ``jax.vjp``;
-    ``jax.jacrev`` would ``vmap`` that pullback over a batch of one, and tracing the
-    batched backward pass of the checkpointed loop made the function 15% dearer to
-    build (trace and lower 50 s against 43 s, XLA compile 56 s against 48 s on the
-    test scene; docs/calibration.md). Several outputs keep ``jacrev``'s batch."""
+    The cotangent is an argument, so one output's Jacobian row (cotangent e_i) and
+    another's come from the same program, one pullback each. ``jax.jacrev`` over the
+    outputs would build a second program, its pullback vmapped over the batch of
+    outputs: tracing the batched backward pass of the checkpointed loop made it 15%
+    dearer to build than one pullback (trace and lower 50 s against 43 s, XLA compile 56 s
+    against 48 s on the test scene; docs/calibration.md), and it is compiled besides."""
     def f(th):
-        y, status = _predict(arrays, plan, rho0, dict(zip(PARAMETERS, th)), intensity)
-        return y[jnp.asarray(outputs)], status
+        return _predict(arrays, plan, rho0, dict(zip(PARAMETERS, th)), intensity)
 
-    if len(outputs) == 1:
-        y, pullback, status = jax.vjp(f, theta, has_aux=True)
-        return y, pullback(jnp.ones_like(y))[0][None, :], status
+    y, pullback, status = jax.vjp(f, theta, has_aux=True)
+    return y, pullback(cotangent)[0], status
 
-    def f_aux(th):
-        y, status = f(th)
-        return y, (y, status)
 
-    J, (y, status) = jax.jacrev(f_aux, has_aux=True)(theta)
-    return y, J, status
+def _cotangents(outputs, dtype):
+    """The unit cotangents e_i of the ``outputs`` (indices into OBSERVABLES)."""
+    outputs = tuple(int(o) for o in outputs)
+    if not outputs or any(not 0 <= o < len(OBSERVABLES) for o in outputs):
+        raise ValueError(f"outputs must be indices into {OBSERVABLES}; got {outputs}")
+    return outputs, [jnp.asarray(np.eye(len(OBSERVABLES))[o], dtype) for o in outputs]
 
 
 _COMPILED = {}
@@ -361,10 +361,15 @@ def _compiled(fn):
 
 
 def row_jacobian(model: "SplashModel", theta: Mapping, intensity: float, outputs=(0,)):
-    """Host wrapper of the shared compiled function: (y, dy/dtheta as a dict per
-    coefficient, Status) at coefficients ``theta`` (missing ones: the scene's)."""
-    y, J, status = _compiled(_row_jacobian)(*_row_inputs(model, theta, intensity), tuple(outputs))
-    return np.asarray(y), {k: np.asarray(J[:, i]) for i, k in enumerate(PARAMETERS)}, status
+    """Host wrapper of the shared compiled pullback: (y of the ``outputs``, dy/dtheta as a
+    dict of (n_out,) per coefficient, Status) at coefficients ``theta`` (missing ones: the
+    scene's); one pullback run per output."""
+    args = _row_inputs(model, theta, intensity)
+    outputs, cots = _cotangents(outputs, args[0].dtype)
+    runs = [_compiled(_row_pullback)(*args, c) for c in cots]
+    y, status = runs[0][0], runs[0][2]
+    J = np.stack([np.asarray(g) for _, g, _ in runs])  # (n_out, 4)
+    return np.asarray(y)[list(outputs)], {k: J[:, i] for i, k in enumerate(PARAMETERS)}, status
 
 
 def _row_inputs(model: "SplashModel", theta: Mapping, intensity):
@@ -445,18 +450,22 @@ def _residuals(y, J, data: Measurements, rows):
     return np.asarray(r), np.asarray(Jr)
 
 
-def _rows_jacobian(theta, arrays, plan, rho0, intensities, outputs):
-    """:func:`_row_jacobian` for every row at once: ``jax.vmap`` over the intensities (one
+def _rows_pullback(theta, arrays, plan, rho0, intensities, cotangent):
+    """:func:`_row_pullback` for every row at once: ``jax.vmap`` over the intensities (one
     simulation per row, each with its own CFL steps; the batched loop runs until the
     slowest row is done, the others masked)."""
-    return jax.vmap(lambda I: _row_jacobian(theta, arrays, plan, rho0, I, outputs))(intensities)
+    return jax.vmap(lambda I: _row_pullback(theta, arrays, plan, rho0, I, cotangent))(intensities)
 
 
 def rows_jacobian(model: "SplashModel", theta: Mapping, intensities, outputs=(0,)):
     """Host wrapper of the vmapped rows: (y (R, n_out), dy/dtheta as a dict of (R, n_out)
-    per coefficient, the batched Status)."""
-    y, J, status = _compiled(_rows_jacobian)(*_row_inputs(model, theta, intensities), tuple(outputs))
-    return np.asarray(y), {k: np.asarray(J[:, :, i]) for i, k in enumerate(PARAMETERS)}, status
+    per coefficient, the batched Status); one batched pullback run per output."""
+    args = _row_inputs(model, theta, intensities)
+    outputs, cots = _cotangents(outputs, args[0].dtype)
+    runs = [_compiled(_rows_pullback)(*args, c) for c in cots]
+    y, status = runs[0][0], runs[0][2]
+    J = np.stack([np.asarray(g) for _, g, _ in runs], axis=1)  # (R, n_out, 4)
+    return np.asarray(y)[:, list(outputs)], {k: J[:, :, i] for i, k in enumerate(PARAMETERS)}, status
 
 
 ROWS = ("sequential", "vmap")

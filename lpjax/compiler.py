@@ -17,9 +17,11 @@ to it.
 
 ``CPU_OPTIONS`` is a plain dict. ``lpjax.compiler.CPU_OPTIONS.clear()`` followed by
 :func:`lpjax.clear_caches` gives XLA's defaults to the programs built after it, for an
-A/B comparison.
+A/B comparison; :func:`override` does the same for a block of code.
 """
 from __future__ import annotations
+
+import contextlib
 
 import jax
 
@@ -38,3 +40,22 @@ def options():
 def jit(fun, **kwargs):
     """``jax.jit(fun, compiler_options=options(), **kwargs)``: for top-level programs only."""
     return jax.jit(fun, compiler_options=options(), **kwargs)
+
+
+@contextlib.contextmanager
+def override(**opts):
+    """Within the block, lpjax's programs compile with ``opts`` added to ``CPU_OPTIONS``
+    (for example ``xla_backend_optimization_level=2``). The compiled programs are dropped
+    (:func:`lpjax.clear_caches`) on entry and on exit, so that none built with one set of
+    options is run under the other."""
+    from .caches import clear_caches
+
+    saved = dict(CPU_OPTIONS)
+    CPU_OPTIONS.update(opts)
+    clear_caches()
+    try:
+        yield
+    finally:
+        CPU_OPTIONS.clear()
+        CPU_OPTIONS.update(saved)
+        clear_caches()

@@ -150,18 +150,25 @@ def riemann_study(left, right, t_end, ns, gamma=1.4, boundary=("wall", "wall"), 
     return ex, errs, results
 
 
-def sod(ns=(100, 200, 400, 800), out=None):
+SOD_VARIANTS = {"default": {}, "vanleer": dict(limiter="vanleer"), "no limiter": dict(limiter="none"),
+                "order 1": dict(order=1), "pressure form": dict(scheme="pressure")}
+
+
+def sod(ns=(100, 200, 400, 800), out=None, variants=tuple(SOD_VARIANTS)):
     """Sod at t = 0.2: L1 density error with and without the limiter, both schemes.
 
     Bar (default scheme: conservative, order 2, limiter "extremum"): fitted order >= 0.8
     from 100 to 800 particles, plateau states within 1% of exact at the finest n, shock
-    and contact overshoot <= 5%.
+    and contact overshoot <= 5%. ``variants``: the names of SOD_VARIANTS to run besides
+    the default (all of them unless given).
     """
     left, right, t = SOD
-    variants = {"default": {}, "vanleer": dict(limiter="vanleer"), "no limiter": dict(limiter="none"),
-                "order 1": dict(order=1), "pressure form": dict(scheme="pressure")}
+    unknown = [v for v in variants if v not in SOD_VARIANTS]
+    if unknown:
+        raise ValueError(f"unknown Sod variant(s) {unknown}; valid: {', '.join(SOD_VARIANTS)}")
     out_d, keep = {}, None
-    for label, kw in variants.items():
+    for label in dict.fromkeys(("default", *variants)):
+        kw = SOD_VARIANTS[label]
         ex, errs, results = riemann_study(left, right, t, ns, **kw)
         try:
             diag = sod_diagnostics(results[-1], ex, t)

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from lpjax import adjoint, calibrate, problems_nd
+from lpjax import adjoint, calibrate, compiler, problems_nd
 from lpjax.cli import main
 from lpjax.materials import Mercury
 from lpjax.scene_nd import load_case
@@ -20,8 +20,18 @@ TRUE = {"gruneisen": 1.2, "c0": 100.0}
 INTENSITY = np.array([1e11, 2e11, 4e11])
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _llvm_optimised():
+    """This file's time is in its gradient runs, not in compiling them: LLVM's level 0 of
+    the rest of the suite (tests/conftest.py) did not shorten the gradient's compile and
+    made its runs 8.6 times slower (docs/calibration.md), so its programs compile at XLA's
+    default level 2."""
+    with compiler.override(xla_backend_optimization_level=2):
+        yield
+
+
 @pytest.fixture(scope="module")
-def model():
+def model(_llvm_optimised):
     cfg = load_case("configs/powder-trough.yaml", ["scene.n=8", f"scene.t_end={T_END}"])
     m = calibrate.SplashModel(cfg)
     _, fwd = m.make_plan(TRUE, INTENSITY)
@@ -30,12 +40,10 @@ def model():
 
 
 def test_rollout_reproduces_the_forward_run(model):
-    """The diffrax rollout takes the forward run's steps and lands on its state. Both
-    observables' Jacobian (jax.jacrev's batch of pullbacks) has the splash velocity's row
-    of the one-output Jacobian (one jax.vjp pullback). The two are separately compiled
-    programs that sum in different orders, so they agree to round-off grown over the run,
-    as the vmapped rows do (test_vmapped_rows_equal_the_rows_one_by_one); a wrong pullback
-    is off by orders of magnitude."""
+    """The diffrax rollout takes the forward run's steps and lands on its state: both
+    observables (the splash velocity and the lift height) are the forward run's. The
+    Jacobian of both (one pullback each, of the same compiled program) has the splash
+    velocity's row of the one-output Jacobian, and every coefficient moves the lift height."""
     y, J, status = calibrate.row_jacobian(model, TRUE, INTENSITY.max(), outputs=(0, 1))
     adjoint.check(status)
     fwd = model.forward.state
@@ -44,31 +52,35 @@ def test_rollout_reproduces_the_forward_run(model):
     assert abs(y[0] - float(fwd.u[:, 1].max())) < 1e-12 * abs(y[0])
     assert abs(y[1] - (float(fwd.x[:, 1].max()) - float(model.arrays.y_top))) < 1e-12
     y0, J0, _ = calibrate.row_jacobian(model, TRUE, INTENSITY.max())
-    assert y0.shape == (1,) and abs(y0[0] - y[0]) <= 1e-12 * abs(y[0])
+    assert y0.shape == (1,) and y0[0] == y[0]
     for name in calibrate.PARAMETERS:
         assert J[name].shape == (2,) and J0[name].shape == (1,)
-        assert abs(J0[name][0] - J[name][0]) <= 1e-6 * abs(J[name][0]), (name, J0[name][0], J[name][0])
+        assert J0[name][0] == J[name][0], (name, J0[name][0], J[name][0])
         assert J[name][1] != 0.0, name  # the lift height responds to every coefficient
+    with pytest.raises(ValueError, match="outputs must be indices"):
+        calibrate.row_jacobian(model, TRUE, INTENSITY.max(), outputs=(2,))
 
 
 def test_splash_gradient_matches_central_differences(model):
-    """d v / d theta for the three closure coefficients and the beam-to-pressure
-    coefficient, by reverse mode through the whole run, against central differences
-    (relative 1e-3, float64; steps of 1e-4 to 1e-5 of each coefficient)."""
+    """d v / d theta and d h / d theta (splash velocity, lift height) for the three closure
+    coefficients and the beam-to-pressure coefficient, by reverse mode through the whole
+    run, against central differences (relative 1e-3, float64; steps of 1e-4 to 1e-5 of
+    each coefficient)."""
     theta = {"gamma": 10.0, "n": 0.5, "c0": 100.0, "gruneisen": 1.7}
     I = 3e11
-    _, J, status = calibrate.row_jacobian(model, theta, I)
+    both = (0, 1)
+    y, J, status = calibrate.row_jacobian(model, theta, I, outputs=both)
     adjoint.check(status)
     for k, rel in (("gamma", 1e-4), ("n", 1e-5), ("c0", 1e-4), ("gruneisen", 1e-5)):
         h = rel * theta[k]
-        vp = calibrate.row_jacobian(model, {**theta, k: theta[k] + h}, I)[0][0]
-        vm = calibrate.row_jacobian(model, {**theta, k: theta[k] - h}, I)[0][0]
-        fd = (vp - vm) / (2 * h)
-        assert abs(J[k][0] - fd) < 1e-3 * abs(fd), (k, J[k][0], fd)
+        yp = calibrate.row_jacobian(model, {**theta, k: theta[k] + h}, I, outputs=both)[0]
+        ym = calibrate.row_jacobian(model, {**theta, k: theta[k] - h}, I, outputs=both)[0]
+        fd = (yp - ym) / (2 * h)
+        for o in both:
+            assert abs(J[k][o] - fd[o]) < 1e-3 * abs(fd[o]), (k, o, J[k][o], fd[o])
     # the sensitivities are real: a 1% change of each moves v by well over round-off
-    v = calibrate.row_jacobian(model, theta, I)[0][0]
     for k in theta:
-        assert abs(J[k][0]) * 0.01 * theta[k] > 1e-6 * v, k
+        assert abs(J[k][0]) * 0.01 * theta[k] > 1e-6 * y[0], k
 
 
 def _synthetic(model, noise, seed=1):
@@ -155,7 +167,7 @@ def test_mercury_eos_coefficient_gradient_matches_central_differences():
     st0 = prob.state
     base = Mercury()
 
-    @jax.jit
+    @compiler.jit
     def v_and_grad(th):
         def v(th):
             eos = Mercury(gamma=th[0], c0=th[1])

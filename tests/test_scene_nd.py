@@ -221,6 +221,7 @@ def test_absolute_table_is_the_deposit_where_the_longitudinal_profile_peaks(tmp_
     assert along.meta["energy_per_proton"] == pytest.approx(0.5 * uni.meta["energy_per_proton"], rel=1e-12)
 
 
+@pytest.mark.usefixtures("llvm_optimised")  # 0.2 ms of stiff mercury: its steps outweigh the compile
 def test_thimble_under_air_is_two_materials_in_a_closed_container():
     """configs/mercury-thimble-air.yaml: a lid 5 mm above the pool and air at 1 bar in the
     gap, at the pool's spacing. The EOS is the material index (mercury's cavitation model

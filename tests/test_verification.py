@@ -7,7 +7,7 @@ from lpjax import verify
 
 @pytest.fixture(scope="module")
 def sod():
-    return verify.sod(ns=(100, 200, 400))
+    return verify.sod(ns=(100, 200, 400), variants=("pressure form",))  # the variant asserted on
 
 
 def test_smooth_wave_second_and_first_order():
