@@ -234,9 +234,9 @@ def run(problem: Problem, t_end: float, *, order: int = 2, scheme: str = "conser
                 if status:
                     st = steps + int(fstep) + 1
                     if status == 1:
-                        raise NonFiniteStateError(st, float(t_new), int(fpart), FIELDS[int(ffield)])
+                        raise NonFiniteStateError(st, float(t_new), int(fpart), FIELDS[int(ffield)], state=state)
                     raise NonPhysicalStateError(st, float(t_new), int(fpart),
-                                                "V <= 0 or P below the EOS floor")
+                                                "V <= 0 or P below the EOS floor", state=state)
                 steps += int(k)
                 b_in += np.asarray(bi, float)
                 nlow += int(nl)

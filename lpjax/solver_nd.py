@@ -11,7 +11,9 @@ K slots, a search radius outgrew the list's cutoff, a particle left the cell-lis
 head room in what was outgrown (:class:`Headroom`), and goes on), a value is not finite
 (status 1) or the fallback ladder failed (status 2): the run stops with
 :class:`~lpjax.errors.NonFiniteStateError` / :class:`~lpjax.errors.NonPhysicalStateError`
-naming the step, time and particle.
+naming the step, the time and the particle that went bad first in the step's sweeps
+(:class:`lpjax.sweep.SweepInfo`; the error says which of the two it did), and carrying the
+last good state.
 """
 from __future__ import annotations
 
@@ -206,11 +208,16 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             def advance(_):
                 cand = neighbours.candidates(nset)
                 base = sweep.step_pairs(state, cand, K, box, kappa)  # found once: the CFL step and the sweeps
-                dt = jnp.maximum(jnp.minimum(sweep.stable_dt(state, eos, base, cfl, box, kappa), t_stop - t), 0.0)
+                ratio = sweep.dt_ratios(state, eos, base, box, kappa)
+                dt = jnp.maximum(jnp.minimum(cfl * jnp.min(ratio), t_stop - t), 0.0)
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
                                        kappa=kappa, dissipation=dissipation)
+                dt_ok = jnp.isfinite(dt)  # else every particle moved by NaN: name the one whose ratio is NaN
+                info = info._replace(
+                    first_bad=jnp.where(dt_ok, info.first_bad, jnp.argmax(~jnp.isfinite(ratio)).astype(jnp.int32)),
+                    first_nonfinite=info.first_nonfinite | ~dt_ok)
                 dE = jnp.zeros((), t.dtype)
                 if pulse_dP is not None:  # only a problem with a pulse has a source term
                     new, dE = _deposit(new, eos, pulse_dP, pulse_tau, t, dt)
@@ -220,7 +227,8 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             def hold(_):  # the chunk's remaining steps after t_stop or a stop cost nothing
                 n = state.n
                 info = sweep.SweepInfo(jnp.full(n, order, jnp.int32), jnp.zeros(n, bool),
-                                       jnp.zeros(n, bool), jnp.zeros((), jnp.int32))
+                                       jnp.zeros(n, bool), jnp.zeros((), jnp.int32),
+                                       jnp.full((), -1, jnp.int32), jnp.zeros((), bool))
                 return state, info, nset, jnp.zeros((), t.dtype), jnp.zeros((), t.dtype)
 
             new, info, nset1, dt, dE = jax.lax.cond(active, advance, hold, None)
@@ -240,16 +248,21 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             if walls is not None:  # a particle behind a wall is as non-physical as V <= 0
                 broken = broken | walls.outside(new.x)
             ladder_fail = jnp.any(broken)
-            bad_particle = jnp.where(nonfinite, jnp.argmax(~jnp.all(fin, axis=0)), jnp.argmax(broken))
+            # named: the particle that went bad first in the step's sweeps, and how; else
+            # (only a wall crossed, checked after the sweeps) the first non-finite or broken one
+            began = info.first_bad >= 0
+            bad_particle = jnp.where(began, info.first_bad,
+                                     jnp.where(nonfinite, jnp.argmax(~jnp.all(fin, axis=0)), jnp.argmax(broken)))
+            nonfinite_first = jnp.where(began, info.first_nonfinite, nonfinite)
             fail = active & ~regrow & (nonfinite | ladder_fail)
             stop = active & regrow
             ok = active & ~fail & ~stop
             sel = lambda a, b: jax.tree.map(lambda x, y: jnp.where(ok, x, y), a, b)  # noqa: E731
             i32 = lambda v: jnp.asarray(v, jnp.int32)  # noqa: E731
             carry = (sel(new, state), sel(nset1, nset), jnp.where(ok, t + dt, t),
-                     i32(jnp.where(stop, 3, jnp.where(fail, jnp.where(nonfinite, 1, 2), status))),
+                     i32(jnp.where(stop, 3, jnp.where(fail, jnp.where(nonfinite_first, 1, 2), status))),
                      i32(jnp.where(fail, k, fstep)), i32(jnp.where(fail, bad_particle, fpart)),
-                     i32(jnp.where(fail, jnp.argmax(~jnp.all(fin, axis=1)), ffield)), i32(k + ok),
+                     i32(jnp.where(fail, jnp.argmax(~fin[:, bad_particle]), ffield)), i32(k + ok),
                      i32(nlow + jnp.where(ok, jnp.sum(info.level < order), 0)),
                      i32(nzero + jnp.where(ok, jnp.sum(info.level == 0), 0)),
                      i32(nill + jnp.where(ok, jnp.sum(info.ill), 0)),
@@ -340,9 +353,10 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
                 if status in (1, 2):
                     st = steps + 1
                     if status == 1:
-                        raise NonFiniteStateError(st, float(t_new), int(fpart), FIELDS[int(ffield)])
+                        raise NonFiniteStateError(st, float(t_new), int(fpart), FIELDS[int(ffield)], state=state)
                     raise NonPhysicalStateError(st, float(t_new), int(fpart), "V <= 0, P below the EOS floor"
-                                                + (" or behind a wall" if problem.walls is not None else ""))
+                                                + (" or behind a wall" if problem.walls is not None else ""),
+                                                state=state)
                 if status == 3:  # a buffer or the box was outgrown: reallocate, go on
                     need = int(pm)  # includes the discarded step's pair count
                     room = room.grown(int(why), state.dim, since)

@@ -72,6 +72,28 @@ class SweepInfo(NamedTuple):
     ill: jnp.ndarray  # (N,) badly conditioned fit
     surface: jnp.ndarray  # (N,) has vacuum ghosts
     pair_count: jnp.ndarray  # () largest number of pairs of a particle (> K: overflow)
+    # () the particle that went bad first (level -1), in sweep order, or -1; once one has,
+    # later sweeps can spread non-finite values far (through a wide particle, everywhere),
+    # so this, not the first non-finite index at the step's end, names where it began
+    first_bad: jnp.ndarray
+    first_nonfinite: jnp.ndarray  # () bool: first_bad's fields were non-finite then
+
+
+def _finite(state: Particles):
+    """(N,) every field of the particle is finite."""
+    return (jnp.isfinite(state.V) & jnp.isfinite(state.P) & jnp.all(jnp.isfinite(state.u), axis=1)
+            & jnp.all(jnp.isfinite(state.x), axis=1))
+
+
+def _first_bad(new: Particles, level):
+    """(first_bad, first_nonfinite) of one sweep (SweepInfo). Within a sweep a non-finite
+    value spreads over the pairs and through the closure's iterations, several radii; a
+    particle left non-physical with finite values is where it began, so it is named
+    before a non-finite one."""
+    bad = level < 0
+    finite = _finite(new)
+    p = jnp.where(jnp.any(bad & finite), jnp.argmax(bad & finite), jnp.argmax(bad)).astype(jnp.int32)
+    return jnp.where(jnp.any(bad), p, -1).astype(jnp.int32), jnp.any(bad) & ~finite[p]
 
 
 def limited_gradient(pairs: Pairs, geo: Geometry, F, volume, limiter: str):
@@ -320,7 +342,7 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     if box is not None:
         x1 = jnp.mod(x1, jnp.asarray(box, x1.dtype))
     new = Particles(x1, V1, with_component(state.u, axis, u1), P1, m)
-    return new, SweepInfo(level, geo.ill, geo.surface, jnp.max(pairs.count))
+    return new, SweepInfo(level, geo.ill, geo.surface, jnp.max(pairs.count), *_first_bad(new, level))
 
 
 def sequence(dim: int, parity: int):
@@ -375,18 +397,22 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
 
     if base is None:
         base = step_pairs(state, cand, K, box, kappa)
+    given = ~_finite(state)  # a non-finite input (only a caller's state can be) is where it began
     carry = (state, jnp.full(state.n, order, jnp.int32), jnp.zeros(state.n, bool), jnp.zeros(state.n, bool),
-             jnp.zeros((), jnp.int32))
+             jnp.zeros((), jnp.int32), jnp.where(jnp.any(given), jnp.argmax(given), -1).astype(jnp.int32),
+             jnp.any(given))
 
     def one_sweep(carry, axis_frac):
-        new, lvl, ill, surf, cnt = carry
+        new, lvl, ill, surf, cnt, first, first_nf = carry
         axis, frac = axis_frac
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                         step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa,
                         dissipation=dissipation)
+        earlier = first >= 0  # an earlier sweep's particle went bad first
         return (new, jnp.minimum(lvl, si.level), ill | si.ill, surf | si.surface,
-                jnp.maximum(cnt, si.pair_count.astype(jnp.int32))), None
+                jnp.maximum(cnt, si.pair_count.astype(jnp.int32)), jnp.where(earlier, first, si.first_bad),
+                jnp.where(earlier, first_nf, si.first_nonfinite)), None
 
     seq = traced_sequence(dim, parity)
     if isinstance(parity, int) or not scan_sweeps:  # the sweeps one after the other
@@ -396,8 +422,8 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
         axes = jnp.stack([a for a, _ in seq])
         fracs = jnp.asarray([f for _, f in seq], state.x.dtype)
         carry, _ = jax.lax.scan(one_sweep, carry, (axes, fracs))
-    new, lvl, ill, surf, cnt = carry
-    info = SweepInfo(lvl, ill, surf, cnt)
+    new, lvl, ill, surf, cnt, first, first_nf = carry
+    info = SweepInfo(lvl, ill, surf, cnt, first, first_nf)
     if gravity is not None:
         new = kick(new, gravity, 0.5 * dt)
     return new, info
@@ -410,8 +436,11 @@ def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = N
     return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box)
 
 
-def stable_dt(state: Particles, eos, pairs: Pairs, cfl, box=None, kappa: float | None = None):
-    """dt = CFL min_i h_i / (c_i + max_j |u_j - u_i|), h = Vol^(1/d), the maximum over the
+def dt_ratios(state: Particles, eos, pairs: Pairs, box=None, kappa: float | None = None):
+    """h_i / (c_i + max_j |u_j - u_i|) of every particle (N,): :func:`stable_dt` is CFL times
+    their minimum; a non-finite one names the particle that made the step non-finite.
+
+    dt = CFL min_i h_i / (c_i + max_j |u_j - u_i|), h = Vol^(1/d), the maximum over the
     step's pairs (:func:`step_pairs`) within r_i (the 1D rule of
     :func:`lpjax.scheme1d.stable_dt` in each direction). Those are the particles i exchanges
     fluxes with; a candidate of the neighbour list that is not a pair (beyond
@@ -426,4 +455,9 @@ def stable_dt(state: Particles, eos, pairs: Pairs, cfl, box=None, kappa: float |
     dumax = jnp.max(jnp.where(near, du, 0.0), axis=1, initial=0.0)  # initial: no pairs at all (N = 1)
     speed = eos.sound_speed(state.P, state.V) + dumax
     ratio = jnp.where(speed > 0, h / jnp.where(speed > 0, speed, 1.0), jnp.inf)
-    return cfl * jnp.min(ratio)
+    return ratio
+
+
+def stable_dt(state: Particles, eos, pairs: Pairs, cfl, box=None, kappa: float | None = None):
+    """The CFL step, CFL min_i :func:`dt_ratios`."""
+    return cfl * jnp.min(dt_ratios(state, eos, pairs, box, kappa))

@@ -367,6 +367,36 @@ def test_head_room_grows_with_what_was_outgrown():
     assert h0.grown(PAIR_SLOTS, 2, steps=0) == h0  # pair slots: K is sized from the count seen, not here
 
 
+def test_a_failed_step_names_where_it_began_and_keeps_the_last_good_state():
+    """A NaN velocity at one particle: within the first sweep the closure's iterations
+    spread it over the whole box, so the first non-finite index (which the error named
+    before, particle 0) says nothing. The run stops at step 1 naming that particle, and
+    the error carries the last good state, here the state the run started from. Within a
+    sweep a particle left non-physical with finite values is named before non-finite ones
+    (sweep._first_bad): the NaNs follow from it (a 2D Sedov run at first order, 41^2,
+    stopped naming particle 0 where a particle next to the centre had failed)."""
+    import dataclasses
+
+    from lpjax.state import Particles
+
+    prob = problems_nd.acoustic_wave_2d(16)
+    s = prob.state
+    k = 8 * 16 + 8
+    bad = Particles(s.x, s.V, s.u.at[k].set(jnp.nan), s.P, s.m)
+    with pytest.raises(NonFiniteStateError, match=rf"non-finite \w+ at step 1, t = 0, particle {k};") as e:
+        solver_nd.run(dataclasses.replace(prob, state=bad), 0.1)
+    for f in ("x", "V", "u", "P"):
+        np.testing.assert_array_equal(np.asarray(getattr(e.value.state, f)), np.asarray(getattr(bad, f)))
+    assert "the last good state is the error's .state" in str(e.value)
+    # one sweep's naming: particle 3 non-finite, particle 7 non-physical but finite
+    level = jnp.zeros(10, jnp.int32).at[3].set(-1).at[7].set(-1)
+    st = Particles(jnp.zeros((10, 2)), jnp.ones(10).at[3].set(jnp.nan).at[7].set(-1.0), jnp.zeros((10, 2)),
+                   jnp.ones(10), jnp.ones(10))
+    assert [int(v) for v in sweep._first_bad(st, level)] == [7, 0]
+    assert [int(v) for v in sweep._first_bad(st, level.at[7].set(0))] == [3, 1]
+    assert int(sweep._first_bad(st, jnp.zeros(10, jnp.int32))[0]) == -1
+
+
 def test_bad_input_is_refused():
     prob = problems_nd.acoustic_wave_2d(16)
     with pytest.raises(ValueError, match="CFL"):
