@@ -72,9 +72,10 @@ class SweepInfo(NamedTuple):
     ill: jnp.ndarray  # (N,) badly conditioned fit
     surface: jnp.ndarray  # (N,) has vacuum ghosts
     pair_count: jnp.ndarray  # () largest number of pairs of a particle (> K: overflow)
-    # () the particle that went bad first (level -1), in sweep order, or -1; once one has,
-    # later sweeps can spread non-finite values far (through a wide particle, everywhere),
-    # so this, not the first non-finite index at the step's end, names where it began
+    # () the particle that went bad first (level -1), in sweep order, or -1: non-finite
+    # values spread far within a step (the closure's iterations carried one NaN over a
+    # whole 16^2 box in one sweep), so this, not the first non-finite index at the step's
+    # end, names where it began
     first_bad: jnp.ndarray
     first_nonfinite: jnp.ndarray  # () bool: first_bad's fields were non-finite then
 
