@@ -187,16 +187,13 @@ class LPSolver(diffrax.AbstractSolver):
         broken = info.level < 0
         if p.walls is not None:
             broken = broken | p.walls.outside(new.x)
-        began = info.first_bad >= 0  # the particle that went bad first, as solver_nd names it
-        nonfinite_first = jnp.where(began, info.first_nonfinite, nonfinite)
+        part, nonfinite_first = sweep.failed_particle(info, fin, broken)  # as solver_nd names it
         code = jnp.where(overflow, CAPACITY,
                          jnp.where(nonfinite | jnp.any(broken), jnp.where(nonfinite_first, NONFINITE, NONPHYSICAL), OK))
         fail = active & (code != OK)
         ok = active & ~fail
         sel = lambda a, b: jax.tree.map(lambda u, v: jnp.where(ok, u, v), a, b)  # noqa: E731
         state1, nset_out = sel(new, state), sel(nset1, st.nset)
-        part = jnp.where(began, info.first_bad,
-                         jnp.where(nonfinite, jnp.argmax(~jnp.all(fin, axis=0)), jnp.argmax(broken)))
         i32 = lambda v: jnp.asarray(v, jnp.int32)  # noqa: E731
         st1 = SolverState(nset_out, i32(jnp.where(ok, 1 - st.parity, st.parity)),
                           i32(jnp.where(fail, code, st.code)),

@@ -340,12 +340,17 @@ def _row_pullback(theta, arrays, plan, rho0, intensity, cotangent):
     return y, pullback(cotangent)[0], status
 
 
-def _cotangents(outputs, dtype):
-    """The unit cotangents e_i of the ``outputs`` (indices into OBSERVABLES)."""
-    outputs = tuple(int(o) for o in outputs)
+def _jacobian(fn, args, outputs):
+    """Run the compiled pullback ``fn`` (:func:`_row_pullback` or :func:`_rows_pullback`)
+    once per output with its unit cotangent e_i: (y of the ``outputs`` (..., n_out), their
+    Jacobian rows (..., n_out, 4), the Status)."""
+    outputs = [int(o) for o in outputs]
     if not outputs or any(not 0 <= o < len(OBSERVABLES) for o in outputs):
-        raise ValueError(f"outputs must be indices into {OBSERVABLES}; got {outputs}")
-    return outputs, [jnp.asarray(np.eye(len(OBSERVABLES))[o], dtype) for o in outputs]
+        raise ValueError(f"outputs must be indices into {OBSERVABLES}; got {tuple(outputs)}")
+    eye = np.eye(len(OBSERVABLES))
+    runs = [_compiled(fn)(*args, jnp.asarray(eye[o], args[0].dtype)) for o in outputs]
+    y, status = runs[0][0], runs[0][2]
+    return np.asarray(y)[..., outputs], np.stack([np.asarray(g) for _, g, _ in runs], axis=-2), status
 
 
 _COMPILED = {}
@@ -364,12 +369,8 @@ def row_jacobian(model: "SplashModel", theta: Mapping, intensity: float, outputs
     """Host wrapper of the shared compiled pullback: (y of the ``outputs``, dy/dtheta as a
     dict of (n_out,) per coefficient, Status) at coefficients ``theta`` (missing ones: the
     scene's); one pullback run per output."""
-    args = _row_inputs(model, theta, intensity)
-    outputs, cots = _cotangents(outputs, args[0].dtype)
-    runs = [_compiled(_row_pullback)(*args, c) for c in cots]
-    y, status = runs[0][0], runs[0][2]
-    J = np.stack([np.asarray(g) for _, g, _ in runs])  # (n_out, 4)
-    return np.asarray(y)[list(outputs)], {k: J[:, i] for i, k in enumerate(PARAMETERS)}, status
+    y, J, status = _jacobian(_row_pullback, _row_inputs(model, theta, intensity), outputs)
+    return y, {k: J[:, i] for i, k in enumerate(PARAMETERS)}, status
 
 
 def _row_inputs(model: "SplashModel", theta: Mapping, intensity):
@@ -460,12 +461,8 @@ def _rows_pullback(theta, arrays, plan, rho0, intensities, cotangent):
 def rows_jacobian(model: "SplashModel", theta: Mapping, intensities, outputs=(0,)):
     """Host wrapper of the vmapped rows: (y (R, n_out), dy/dtheta as a dict of (R, n_out)
     per coefficient, the batched Status); one batched pullback run per output."""
-    args = _row_inputs(model, theta, intensities)
-    outputs, cots = _cotangents(outputs, args[0].dtype)
-    runs = [_compiled(_rows_pullback)(*args, c) for c in cots]
-    y, status = runs[0][0], runs[0][2]
-    J = np.stack([np.asarray(g) for _, g, _ in runs], axis=1)  # (R, n_out, 4)
-    return np.asarray(y)[:, list(outputs)], {k: J[:, :, i] for i, k in enumerate(PARAMETERS)}, status
+    y, J, status = _jacobian(_rows_pullback, _row_inputs(model, theta, intensities), outputs)
+    return y, {k: J[:, :, i] for i, k in enumerate(PARAMETERS)}, status
 
 
 ROWS = ("sequential", "vmap")

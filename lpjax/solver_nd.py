@@ -248,12 +248,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             if walls is not None:  # a particle behind a wall is as non-physical as V <= 0
                 broken = broken | walls.outside(new.x)
             ladder_fail = jnp.any(broken)
-            # named: the particle that went bad first in the step's sweeps, and how; else
-            # (only a wall crossed, checked after the sweeps) the first non-finite or broken one
-            began = info.first_bad >= 0
-            bad_particle = jnp.where(began, info.first_bad,
-                                     jnp.where(nonfinite, jnp.argmax(~jnp.all(fin, axis=0)), jnp.argmax(broken)))
-            nonfinite_first = jnp.where(began, info.first_nonfinite, nonfinite)
+            bad_particle, nonfinite_first = sweep.failed_particle(info, fin, broken)
             fail = active & ~regrow & (nonfinite | ladder_fail)
             stop = active & regrow
             ok = active & ~fail & ~stop

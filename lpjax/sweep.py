@@ -97,6 +97,19 @@ def _first_bad(new: Particles, level):
     return jnp.where(jnp.any(bad), p, -1).astype(jnp.int32), jnp.any(bad) & ~finite[p]
 
 
+def failed_particle(info: SweepInfo, finite, broken):
+    """(particle, non-finite) that a failed step is named by, for the solvers' runs and
+    the adjoint: ``info.first_bad`` and how it went bad; else (only a wall crossed,
+    checked after the sweeps) the first non-finite particle, or the first broken one.
+    ``finite`` (n_fields, N): each field of each particle is finite after the step;
+    ``broken`` (N,): non-physical after it."""
+    nonfinite = ~jnp.all(finite)
+    began = info.first_bad >= 0
+    particle = jnp.where(began, info.first_bad,
+                         jnp.where(nonfinite, jnp.argmax(~jnp.all(finite, axis=0)), jnp.argmax(broken)))
+    return particle, jnp.where(began, info.first_nonfinite, nonfinite)
+
+
 def limited_gradient(pairs: Pairs, geo: Geometry, F, volume, limiter: str):
     """Limited gradient (N, d, F) of fields F (N, F) from one-sided fits along every axis."""
     dim = pairs.d.shape[-1]
