@@ -17,6 +17,11 @@ def test_smooth_wave_second_and_first_order():
     assert r["order_pressure_form"] >= 1.8
 
 
+def test_unknown_sod_variant_is_refused():
+    with pytest.raises(ValueError, match=r"unknown Sod variant\(s\) \['minmod'\]; valid: default, vanleer"):
+        verify.sod(ns=(100,), variants=("minmod",))
+
+
 def test_sod_converges_to_the_exact_solution(sod):
     r = sod
     assert r["order"] >= 0.8
