@@ -38,7 +38,7 @@ RESULTS = Path(__file__).resolve().parent / "results"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
-def run_one(dim, N, builder):
+def run_one(dim, N, builder, options="xla"):
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -47,7 +47,7 @@ def run_one(dim, N, builder):
     import lpjax
     lpjax.set_precision("float64")
     from bench_nd import _problem, neighbours_shift
-    from lpjax import neighbours, solver_nd
+    from lpjax import compiler, neighbours, solver_nd
 
     prob = _problem(dim, N, "float64")
     st = prob.state
@@ -76,7 +76,8 @@ def run_one(dim, N, builder):
     x1 = x + jnp.asarray(neighbours_shift(ns), x.dtype)
     if ns.periodic:
         x1 = jnp.mod(x1, jnp.asarray(ns.box, x.dtype))
-    upd = jax.jit(lambda nb, y: nb.update(y)).lower(nbrs, x1).compile()
+    opts = compiler.options() if options == "lpjax" else None  # lpjax's solvers compile with these
+    upd = jax.jit(lambda nb, y: nb.update(y), compiler_options=opts).lower(nbrs, x1).compile()
     mem = upd.memory_analysis()
     out = upd(nbrs, x1)
     jax.block_until_ready(out.idx)
@@ -86,7 +87,7 @@ def run_one(dim, N, builder):
         jax.block_until_ready(upd(nbrs, x1).idx)
         ts.append(time.perf_counter() - t0)
     idx = np.asarray(out.idx, np.int64)
-    return {"dim": dim, "N": int(st.n), "builder": builder, "M": int(idx.shape[1]),
+    return {"dim": dim, "N": int(st.n), "builder": builder, "options": options, "M": int(idx.shape[1]),
             "cell_capacity": int(nbrs.cell_list_capacity), "allocate_first_s": allocs[0],
             "allocate_s": allocs[1], "rebuild_s": statistics.median(ts),
             "update_temp_MB": mem.temp_size_in_bytes / 1e6,
@@ -104,16 +105,20 @@ def main(argv=None):
     ap.add_argument("--builders", nargs="*", default=["jax-md", "lpjax"],
                     help="jax-md, lpjax (the list lpjax allocates) or cells/Q (lpjax's build on cells of "
                          "1/Q of the cutoff)")
+    ap.add_argument("--options", choices=["xla", "lpjax"], default="xla",
+                    help="compile the update with XLA's defaults or with lpjax.compiler.options(), the "
+                         "options lpjax's solvers compile with")
     ap.add_argument("--tag", default="", help="suffix of the JSON's name")
     a = ap.parse_args(argv)
     if a.one:
-        print(json.dumps(run_one(int(a.one[0]), int(a.one[1]), a.one[2])))
+        print(json.dumps(run_one(int(a.one[0]), int(a.one[1]), a.one[2], a.options)))
         return 0
     rows = []
     for dim in a.dims:
         for N in a.sizes:
             for builder in a.builders:
-                p = subprocess.run([sys.executable, __file__, "--one", str(dim), str(N), builder],
+                p = subprocess.run([sys.executable, __file__, "--one", str(dim), str(N), builder,
+                                    "--options", a.options],
                                    capture_output=True, text=True)
                 if p.returncode != 0:
                     err = p.stderr.strip().splitlines()[-1] if p.stderr.strip() else f"exit {p.returncode}"
@@ -132,9 +137,10 @@ def main(argv=None):
             print(f"| {r['dim']} | {r['N']} | {r['builder']} | failed: {r['error']} |")
             continue
         twin = [q for q in rows if q.get("dim") == r["dim"] and q.get("N") == r["N"] and q is not r and "error" not in q]
-        key = "row_sets" if r["builder"].startswith("cells/") or twin and twin[0]["builder"].startswith("cells/") \
-            else "checksum"  # another cell size: the same candidates, in another order
-        same = "yes" if twin and twin[0][key] == r[key] and twin[0]["M"] == r["M"] else "-"
+        # the same candidates in every row; lpjax's 3D list is built on half-size cells, so its
+        # rows come in another order than jax-md's
+        same = "-" if not twin or twin[0]["M"] != r["M"] or twin[0]["row_sets"] != r["row_sets"] else \
+            "yes" if twin[0]["checksum"] == r["checksum"] else "yes (another order)"
         print(f"| {r['dim']} | {r['N']} | {r['builder']} | {r['M']} | {r['rebuild_s']:.3g} | {r['allocate_s']:.3g} | "
               f"{r['update_temp_MB']:.0f} | {r['peak_rss_MiB']:.0f} | {same} |")
     RESULTS.mkdir(exist_ok=True)

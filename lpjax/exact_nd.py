@@ -3,7 +3,7 @@
 Plain numpy, float64, no JAX: these are references to compare a run against, not part of
 the solver. All problems are for a polytropic ideal gas, ``P = (gamma - 1) rho e``.
 
-* :func:`sedov_alpha`, :func:`sedov_shock_radius`: the Sedov-Taylor point blast
+* :func:`sedov_alpha`, :func:`sedov_shock_radius`, :func:`sedov_profile`: the Sedov-Taylor point blast
   (L. I. Sedov, *Similarity and Dimensional Methods in Mechanics*, 1959, ch. IV;
   J. R. Kamm & F. X. Timmes, "On efficient generation of numerically robust Sedov
   solutions", LA-UR-07-2849, 2007).
@@ -23,7 +23,7 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = [
-    "sedov_alpha", "sedov_shock_radius", "gresho_state", "yee_state", "noh_state",
+    "sedov_alpha", "sedov_shock_radius", "sedov_profile", "gresho_state", "yee_state", "noh_state",
     "vacuum_front_speed",
 ]
 
@@ -103,7 +103,18 @@ def sedov_alpha(gamma: float, dim: int) -> float:
     large that a vacuum forms at the centre: ``4/((dim+2)(gamma+1)) >= 2/(dim (gamma-1)
     + 2)``, i.e. gamma >= 7 for dim = 3).
     """
-    gamma = float(gamma)
+    s, lnq, lnG, lnP, I = _sedov_curve(float(gamma), dim)
+    # -I[-1]: integrated from s = 0 downwards; add the core xi < xi_min at its pressure.
+    integral = -I[-1] + math.exp(lnP[-1]) / (gamma - 1.0) * math.exp(dim * _S_MIN) / dim
+    sigma = {1: 1.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}[dim]
+    return sigma * (2.0 / (dim + 2)) ** 2 * integral
+
+
+@lru_cache(maxsize=None)
+def _sedov_curve(gamma: float, dim: int):
+    """The similarity curve of :func:`sedov_alpha` from the shock inwards: arrays of s =
+    ln(r/R), ln q, ln G, ln P and the energy integral, at the 2001 points of its RK4 grid
+    (read-only numpy arrays; cached per (gamma, dim))."""
     if dim not in (1, 2, 3):
         raise ValueError(f"dim must be 1, 2 or 3, got {dim!r}")
     if not gamma > 1.0:
@@ -126,6 +137,7 @@ def sedov_alpha(gamma: float, dim: int) -> float:
         return tuple(yi + a * ki for yi, ki in zip(y, k))
 
     h = 1.0 / _N_STEPS
+    out = [y]
     for i in range(_N_STEPS):
         tau = i * h
         k1 = f(tau, y)
@@ -134,10 +146,13 @@ def sedov_alpha(gamma: float, dim: int) -> float:
         k4 = f(tau + h, axpy(y, h, k3))
         y = tuple(yi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
                   for yi, a, b, c, d in zip(y, k1, k2, k3, k4))
-    # -y[3]: integrated from s = 0 downwards; add the core xi < xi_min at its pressure.
-    integral = -y[3] + math.exp(y[2]) / (gamma - 1.0) * math.exp(dim * _S_MIN) / dim
-    sigma = {1: 1.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}[dim]
-    return sigma * (2.0 / (dim + 2)) ** 2 * integral
+        out.append(y)
+    arr = np.array(out).T
+    s = scale * np.expm1(_BETA * np.linspace(0.0, 1.0, _N_STEPS + 1))
+    curve = (s, *arr)
+    for a in curve:
+        a.flags.writeable = False
+    return curve
 
 
 def sedov_shock_radius(t, E, rho0, gamma, dim):
@@ -148,6 +163,34 @@ def sedov_shock_radius(t, E, rho0, gamma, dim):
     """
     alpha = sedov_alpha(gamma, dim)
     return (np.asarray(E, float) * np.asarray(t, float) ** 2 / (alpha * rho0)) ** (1.0 / (dim + 2))
+
+
+def sedov_profile(r, t, E, rho0, gamma, dim):
+    """(rho, u_r, p) of the Sedov-Taylor blast at radii ``r`` and time ``t``.
+
+    From the similarity curve of :func:`sedov_alpha`, interpolated in ln(r/R) (its grid is
+    finest at the shock): with xi = r/R and Rdot = (2/(dim+2)) R/t,
+
+        rho = rho0 G(xi),   u_r = Rdot xi V(xi),   p = rho0 Rdot^2 P(xi),   V = (1 + q)/gamma,
+
+    and the undisturbed cold gas (rho0, 0, 0) outside the shock, xi > 1. Below the curve's
+    last point (xi = e^-20) the core holds its pressure and G, u -> 0.
+    """
+    s_, lnq, lnG, lnP, _ = _sedov_curve(float(gamma), dim)
+    R = sedov_shock_radius(t, E, rho0, gamma, dim)
+    Rdot = 2.0 / (dim + 2) * R / t
+    xi = np.asarray(r, float) / R
+    inside = xi <= 1.0
+    s = np.log(np.clip(xi, np.exp(s_[-1]), 1.0))
+    # np.interp needs increasing abscissae: the curve runs from s = 0 down to _S_MIN
+    G = np.exp(np.interp(s, s_[::-1], lnG[::-1]))
+    V = (1.0 + np.exp(np.interp(s, s_[::-1], lnq[::-1]))) / gamma
+    P = np.exp(np.interp(s, s_[::-1], lnP[::-1]))
+    small = xi < np.exp(s_[-1])
+    rho = np.where(inside, rho0 * np.where(small, 0.0, G), rho0)
+    u = np.where(inside, Rdot * xi * V, 0.0)
+    p = np.where(inside, rho0 * Rdot ** 2 * P, 0.0)
+    return rho, u, p
 
 
 def gresho_state(r, gamma=5.0 / 3.0, rho0=1.0, P0=None):

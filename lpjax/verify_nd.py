@@ -87,27 +87,96 @@ def sod_2d(n=100, out=None, **options):
 
 def sedov(n=61, dim=2, t_end=0.5, out=None, **options):
     """Sedov blast (gamma 1.4, E = 1, rho0 = 1): shock radius, taken where the binned
-    density peaks, against the self-similar R(t) (exact_nd.sedov_shock_radius). Bar: 2%."""
+    density peaks, against the self-similar R(t) (exact_nd.sedov_shock_radius). Bar: 2%.
+
+    Also reported, for the shape of the front: the radius where the density binned over
+    annuli one lattice spacing wide falls through half its peak (interpolated), the front
+    per 15-degree sector in 2D (:func:`sedov_fronts`), the number of particles that
+    stand beyond 1.1 R and move outwards (u_r > 0.2, a third of the post-shock speed: gas
+    thrown ahead of the shock), and the mean |rho - rho_exact(r)| over the particles
+    (exact_nd.sedov_profile)."""
     prob = problems_nd.sedov(n, dim=dim)
     res = solver_nd.run(prob, t_end, **options)
-    L = 1.2
-    r = np.linalg.norm(np.asarray(res.state.x) - L, axis=1)
-    rho = np.asarray(res.state.rho)
-    edges = np.linspace(0, L, 121)
+    m = sedov_measures(res.state, t_end, dim, spacing=2 * 1.2 / n)
+    if out:
+        r = np.linalg.norm(np.asarray(res.state.x, float) - 1.2, axis=1)
+        rr = np.linspace(0.0, r.max(), 600)
+        _scatter_plot(out, f"Sedov {dim}D t={t_end}: density against r", r, np.asarray(res.state.rho), rr,
+                      exact_nd.sedov_profile(rr, t_end, 1.0, 1.0, 1.4, dim)[0], "rho")
+    c = res.conservation
+    return {"case": f"sedov-{dim}d", "passed": bool(abs(m["rel_error"]) <= 0.02), "n": n,
+            "particles": int(prob.state.n), **m,
+            "energy_rel_drift": c["energy_rel_drift"], "steps": res.steps, "wall_s": res.wall_time,
+            "diagnostics": res.diagnostics, "bar": "|R - R_exact| / R_exact <= 2%"}
+
+
+def sedov_measures(state, t_end, dim, spacing, centre=1.2):
+    """The numbers :func:`sedov` reports for a blast state (E = 1, rho0 = 1, gamma 1.4)
+    centred at ``centre`` on every axis, ``spacing`` the initial lattice spacing."""
+    xc = np.asarray(state.x, float) - centre
+    r = np.linalg.norm(xc, axis=1)
+    rho = np.asarray(state.rho, float)
+    edges = np.linspace(0, 1.2, 121)
     k = np.digitize(r, edges)
     prof = np.array([rho[k == i].mean() if np.any(k == i) else 0.0 for i in range(1, len(edges))])
     centres = 0.5 * (edges[1:] + edges[:-1])
     R_num = float(centres[np.argmax(prof)])
     R_ex = float(exact_nd.sedov_shock_radius(t_end, 1.0, 1.0, 1.4, dim))
-    rel = (R_num - R_ex) / R_ex
-    if out:
-        _scatter_plot(out, f"Sedov {dim}D t={t_end}: density against r", r, rho, [R_ex, R_ex], [0, prof.max()], "rho")
-    c = res.conservation
-    return {"case": f"sedov-{dim}d", "passed": bool(abs(rel) <= 0.02), "n": n, "particles": int(prob.state.n),
-            "shock_radius": R_num, "exact_radius": R_ex, "rel_error": rel,
-            "peak_density": float(prof.max()), "peak_exact": (1.4 + 1) / (1.4 - 1),
-            "energy_rel_drift": c["energy_rel_drift"], "steps": res.steps, "wall_s": res.wall_time,
-            "diagnostics": res.diagnostics, "bar": "|R - R_exact| / R_exact <= 2%"}
+    rho_ex = exact_nd.sedov_profile(r, t_end, 1.0, 1.0, 1.4, dim)[0]
+    ur = np.sum(xc * np.asarray(state.u, float), axis=1) / np.where(r > 0, r, 1.0)
+    R_half = sedov_half_height_radius(r, rho, spacing)
+    m = {"shock_radius": R_num, "exact_radius": R_ex, "rel_error": (R_num - R_ex) / R_ex,
+         "peak_density": float(prof.max()), "peak_exact": (1.4 + 1) / (1.4 - 1),
+         "half_height_radius": R_half, "rel_error_half_height": (R_half - R_ex) / R_ex,
+         "thrown_ahead": int(np.sum((r > 1.1 * R_ex) & (ur > 0.2))),
+         "l1_density_exact": float(np.mean(np.abs(rho - rho_ex)))}
+    if dim == 2:
+        fr = sedov_fronts(xc, rho) / R_ex
+        m["front_by_sector"] = [None if np.isnan(f) else float(f) for f in fr]
+        m["front_rel_min_median_max"] = [float(np.nanmin(fr) - 1), float(np.nanmedian(fr) - 1),
+                                         float(np.nanmax(fr) - 1)]
+    return m
+
+
+def sedov_half_height_radius(r, rho, width, rho0=1.0):
+    """Outermost radius where the density averaged over annuli ``width`` wide falls through
+    rho0 + (peak - rho0) / 2, interpolated linearly between the annuli's centres: the
+    middle of a captured front. Empty annuli are skipped."""
+    r, rho = np.asarray(r, float), np.asarray(rho, float)
+    edges = np.arange(0.0, r.max() + width, width)
+    k = np.digitize(r, edges)
+    c, p = [], []
+    for i in range(1, len(edges)):
+        if np.any(k == i):
+            c.append(0.5 * (edges[i - 1] + edges[i]))
+            p.append(rho[k == i].mean())
+    c, p = np.array(c), np.array(p)
+    if not p.max() > rho0:
+        raise ValueError(f"no front: the annulus-averaged density never exceeds the ambient {rho0}")
+    half = rho0 + 0.5 * (p.max() - rho0)
+    i = np.flatnonzero(p > half)[-1]
+    if i + 1 == len(p):
+        return float(c[i])
+    return float(c[i] + (c[i + 1] - c[i]) * (p[i] - half) / (p[i] - p[i + 1]))
+
+
+def sedov_fronts(x, rho, sectors=24, threshold=2.0, count=3):
+    """The front of a 2D blast per angular sector: in each of ``sectors`` equal sectors about
+    the origin of ``x`` (offsets from the blast's centre, (N, 2)), centred on the angles
+    2 pi k / sectors (so that the axes, k = 0, sectors / 4, ..., are sector centres), the
+    mean radius of the ``count`` outermost particles denser than ``threshold`` (in units of
+    the ambient density; the exact profile is above 2 only within 0.1 R behind the shock).
+    NaN where a sector holds no such particle."""
+    x, rho = np.asarray(x, float), np.asarray(rho, float)
+    r = np.hypot(x[:, 0], x[:, 1])
+    a = np.arctan2(x[:, 1], x[:, 0])
+    k = np.mod(np.round(a / (2 * np.pi) * sectors).astype(int), sectors)
+    out = np.full(sectors, np.nan)
+    for s in range(sectors):
+        rs = np.sort(r[(k == s) & (rho > threshold)])
+        if len(rs):
+            out[s] = rs[-count:].mean()
+    return out
 
 
 def gresho_vphi(state):

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from lpjax.exact_nd import (gresho_state, noh_state, sedov_alpha, sedov_shock_radius,
+from lpjax.exact_nd import (gresho_state, noh_state, sedov_alpha, sedov_profile, sedov_shock_radius,
                             vacuum_front_speed, yee_state)
 from lpjax.riemann_exact import solve
 
@@ -95,6 +95,42 @@ def test_sedov_shock_radius_scaling():
                                    rtol=1e-13)
         np.testing.assert_allclose(R[1:] / R[:-1], (t[1:] / t[:-1]) ** (2.0 / (dim + 2)),
                                    rtol=1e-13)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("gamma", [1.4, 5.0 / 3.0])
+def test_sedov_profile_holds_the_swept_mass_and_the_blast_energy(gamma, dim):
+    # The profile is built from the momentum, entropy and energy equations; the mass it
+    # holds is an independent check: all the gas the shock swept, rho0 |ball of radius R|.
+    # Its energy integral must give back E (the constant alpha was defined by it), which
+    # checks the interpolation and u = Rdot xi V, p = rho0 Rdot^2 P.
+    t, E, rho0 = 0.5, 1.3, 1.7
+    R = sedov_shock_radius(t, E, rho0, gamma, dim)
+    r = R * np.linspace(0.0, 1.0, 400_001)
+    rho, u, p = sedov_profile(r, t, E, rho0, gamma, dim)
+    shell = {2: 2 * np.pi * r, 3: 4 * np.pi * r ** 2}[dim]
+    ball = {2: np.pi * R ** 2, 3: 4 / 3 * np.pi * R ** 3}[dim]
+    assert np.trapezoid(rho * shell, r) == pytest.approx(rho0 * ball, rel=2e-6)
+    assert np.trapezoid((0.5 * rho * u ** 2 + p / (gamma - 1)) * shell, r) == pytest.approx(E, rel=2e-6)
+
+
+def test_sedov_profile_meets_the_strong_shock_jump_and_cold_gas_outside():
+    gamma, dim, t, E, rho0 = 1.4, 2, 0.5, 1.0, 1.0
+    R = sedov_shock_radius(t, E, rho0, gamma, dim)
+    Rdot = 2.0 / (dim + 2) * R / t
+    rho, u, p = sedov_profile(np.array([R, 1.01 * R, 3 * R]), t, E, rho0, gamma, dim)
+    np.testing.assert_allclose([rho[0], u[0], p[0]],
+                               [rho0 * (gamma + 1) / (gamma - 1), 2 * Rdot / (gamma + 1),
+                                2 * rho0 * Rdot ** 2 / (gamma + 1)], rtol=1e-12)
+    np.testing.assert_array_equal(rho[1:], rho0)
+    np.testing.assert_array_equal(u[1:], 0.0)
+    np.testing.assert_array_equal(p[1:], 0.0)
+    # the core: rho ~ r^(dim / (gamma - 1)) (isentropic at the core's pressure, which levels
+    # off), u ~ r
+    rho_c, u_c, p_c = sedov_profile(np.array([1e-3 * R, 2e-3 * R]), t, E, rho0, gamma, dim)
+    assert rho_c[1] / rho_c[0] == pytest.approx(2.0 ** (dim / (gamma - 1)), rel=1e-4)
+    assert p_c[1] == pytest.approx(p_c[0], rel=1e-9)
+    assert u_c[1] == pytest.approx(2 * u_c[0], rel=1e-6)
 
 
 def test_sedov_alpha_rejects_nonstandard():
