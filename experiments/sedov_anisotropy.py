@@ -5,15 +5,18 @@ lpjax.verify_nd.sedov_measures (the verify case's numbers: the peak radius it is
 the half-height radius, the front per 15-degree sector, the particles thrown ahead).
 
     python experiments/sedov_anisotropy.py            (about 10 minutes on one core)
+    python experiments/sedov_anisotropy.py --variants turned5-41 turned45-41 --tag _turned
 
-Writes experiments/results/sedov_anisotropy.json and sedov_anisotropy.png (density
-coloured over the particles, the self-similar shock drawn in).
+Writes experiments/results/sedov_anisotropy.json (rows merged by variant: a run replaces
+the rows of the variants it ran) and sedov_anisotropy{TAG}.png (density coloured over the
+particles of this run's variants, the self-similar shock drawn in).
 
 Variants (order 2, CFL 0.4, t = 0.5, E = 1, gamma 1.4; lpjax.problems_nd.sedov unless said):
 * lattice-41, lattice-61: the verify case's problem (quick and full sizes);
 * jitter-41: each particle moved by up to 5% of the spacing per axis (uniform, seed 0);
-* turned-41: the lattice turned by 30 degrees, a disk of radius 1.15 in free space (its
-  edge a free surface, cold gas at P0 = 1e-6), so no lattice line is along a sweep axis;
+* turned30-41 (turnedA-n: by A degrees): the lattice turned by 30 degrees, a disk of radius
+  1.15 in free space (its edge a free surface, cold gas at P0 = 1e-6), so no lattice line
+  is along a sweep axis;
 * centre-41: all the energy in the centre particle;
 * gauss-41: the energy spread with a Gaussian of one spacing (cut at four).
 """
@@ -52,10 +55,10 @@ def problem(name):
     kind, n = name.rsplit("-", 1)
     n = int(n)
     h = 2 * L / n
-    if kind == "turned":
+    if kind.startswith("turned"):
         k = np.arange(-n, n + 1) * h
         g = np.stack(np.meshgrid(k, k, indexing="ij"), -1).reshape(-1, 2)
-        a = np.radians(30.0)
+        a = np.radians(float(kind[len("turned"):]))
         x = g @ np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]).T
         x = x[np.linalg.norm(x, axis=1) <= 1.15]
         eos = PolytropicGas(GAMMA)
@@ -97,7 +100,8 @@ def run(name):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", nargs="*",
-                    default=["lattice-41", "lattice-61", "jitter-41", "turned-41", "centre-41", "gauss-41"])
+                    default=["lattice-41", "lattice-61", "jitter-41", "turned30-41", "centre-41", "gauss-41"])
+    ap.add_argument("--tag", default="", help="suffix of the PNG's name")
     a = ap.parse_args(argv)
     import lpjax
     lpjax.set_precision("float64")
@@ -115,9 +119,14 @@ def main(argv=None):
         else:
             print(f"{name}: {row['outcome']}", flush=True)
     RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "sedov_anisotropy.json").write_text(json.dumps(
-        {"date": time.strftime("%Y-%m-%d"), "command": "python experiments/sedov_anisotropy.py", "rows": rows},
-        indent=1))
+    path = RESULTS / "sedov_anisotropy.json"
+    old = json.loads(path.read_text())["rows"] if path.exists() else []
+    ran = {r["variant"] for r in rows}
+    for r in rows:
+        r["date"] = time.strftime("%Y-%m-%d")
+    merged = [r for r in old if r["variant"] not in ran] + rows
+    path.write_text(json.dumps({"command": "python experiments/sedov_anisotropy.py [--variants ...]",
+                                "rows": merged}, indent=1))
     if states:
         import matplotlib
         matplotlib.use("Agg")
@@ -134,7 +143,7 @@ def main(argv=None):
             ax.set_aspect("equal")
             ax.set_title(name, fontsize=9)
         fig.tight_layout()
-        fig.savefig(RESULTS / "sedov_anisotropy.png", dpi=90)
+        fig.savefig(RESULTS / f"sedov_anisotropy{a.tag}.png", dpi=90)
     return 0
 
 

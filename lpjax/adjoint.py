@@ -47,7 +47,7 @@ from .errors import LPError, NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
 from .pairs import STEP_SLACK, check_kappa, search_radius
 from .solver import check_numerics, normalize_limiter
-from .solver_nd import CUTOFF_MARGIN, FIELDS, _gravity
+from .solver_nd import CUTOFF_MARGIN, FIELDS, _gravity, step_failure
 from .state import Particles
 
 OK, NONFINITE, NONPHYSICAL, CAPACITY, MAX_STEPS = 0, 1, 2, 3, 4
@@ -181,13 +181,7 @@ class LPSolver(diffrax.AbstractSolver):
         overflow = (neighbours.overflowed(nset1) | (info.pair_count > p.K)
                     | (reach > st.nset.cutoff)
                     | jnp.any(new.x < lo) | jnp.any(new.x >= hi))
-        fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
-                         for f in FIELDS])  # (4, N)
-        nonfinite = ~jnp.all(fin)
-        broken = info.level < 0
-        if p.walls is not None:
-            broken = broken | p.walls.outside(new.x)
-        part, nonfinite_first = sweep.failed_particle(info, fin, broken)  # as solver_nd names it
+        nonfinite, broken, part, nonfinite_first, field = step_failure(info, new, p.walls)  # as solver_nd
         code = jnp.where(overflow, CAPACITY,
                          jnp.where(nonfinite | jnp.any(broken), jnp.where(nonfinite_first, NONFINITE, NONPHYSICAL), OK))
         fail = active & (code != OK)
@@ -199,7 +193,7 @@ class LPSolver(diffrax.AbstractSolver):
                           i32(jnp.where(fail, code, st.code)),
                           i32(jnp.where(fail, st.steps + 1, st.fail_step)),
                           i32(jnp.where(fail, part, st.fail_particle)),
-                          i32(jnp.where(fail, jnp.argmax(~fin[:, part]), st.fail_field)),
+                          i32(jnp.where(fail, field, st.fail_field)),
                           i32(st.steps + ok), i32(jnp.maximum(st.max_pairs, info.pair_count)))
         dt_next = sweep.stable_dt(state1, eos, sweep.step_pairs(state1, neighbours.candidates(nset_out), p.K, None,
                                                                 p.kappa), p.cfl, None, p.kappa)

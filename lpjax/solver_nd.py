@@ -83,6 +83,23 @@ class Headroom:
         return Headroom(m, c, b)
 
 
+def step_failure(info, new, walls=None):
+    """How a step failed, for :func:`run` and the adjoint (:mod:`lpjax.adjoint`):
+    (non-finite, broken, particle, non-finite first, field). ``non-finite``: a field of
+    some particle of ``new`` is not finite; ``broken`` (N,): the fallback ladder failed
+    there (``info.level < 0``) or, with ``walls``, the particle is behind a wall, which is
+    as non-physical as V <= 0; ``particle`` and ``non-finite first``:
+    :func:`lpjax.sweep.failed_particle`; ``field``: the index in FIELDS of that particle's
+    first non-finite field (0 when all are finite)."""
+    fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
+                     for f in FIELDS])  # (4, N)
+    broken = info.level < 0
+    if walls is not None:
+        broken = broken | walls.outside(new.x)
+    particle, nonfinite_first = sweep.failed_particle(info, fin, broken)
+    return ~jnp.all(fin), broken, particle, nonfinite_first, jnp.argmax(~fin[:, particle])
+
+
 @dataclass
 class ProblemND:
     """Initial state, material and boundaries of a 2D or 3D run.
@@ -241,15 +258,8 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 outgrown.append(jnp.any(new.x < lo) | jnp.any(new.x >= hi))
             regrow = functools.reduce(jnp.logical_or, outgrown)
             why_now = sum(jnp.where(c, 1 << b, 0) for b, c in enumerate(outgrown))  # REGROW bits
-            fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
-                             for f in FIELDS])  # (4, N)
-            nonfinite = ~jnp.all(fin)
-            broken = info.level < 0
-            if walls is not None:  # a particle behind a wall is as non-physical as V <= 0
-                broken = broken | walls.outside(new.x)
-            ladder_fail = jnp.any(broken)
-            bad_particle, nonfinite_first = sweep.failed_particle(info, fin, broken)
-            fail = active & ~regrow & (nonfinite | ladder_fail)
+            nonfinite, broken, bad_particle, nonfinite_first, bad_field = step_failure(info, new, walls)
+            fail = active & ~regrow & (nonfinite | jnp.any(broken))
             stop = active & regrow
             ok = active & ~fail & ~stop
             sel = lambda a, b: jax.tree.map(lambda x, y: jnp.where(ok, x, y), a, b)  # noqa: E731
@@ -257,7 +267,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             carry = (sel(new, state), sel(nset1, nset), jnp.where(ok, t + dt, t),
                      i32(jnp.where(stop, 3, jnp.where(fail, jnp.where(nonfinite_first, 1, 2), status))),
                      i32(jnp.where(fail, k, fstep)), i32(jnp.where(fail, bad_particle, fpart)),
-                     i32(jnp.where(fail, jnp.argmax(~fin[:, bad_particle]), ffield)), i32(k + ok),
+                     i32(jnp.where(fail, bad_field, ffield)), i32(k + ok),
                      i32(nlow + jnp.where(ok, jnp.sum(info.level < order), 0)),
                      i32(nzero + jnp.where(ok, jnp.sum(info.level == 0), 0)),
                      i32(nill + jnp.where(ok, jnp.sum(info.ill), 0)),

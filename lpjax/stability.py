@@ -308,12 +308,13 @@ def _cases_nd() -> list:
                            error=_vacuum_disk_error, measure="1 - front speed / escape speed", bar=None,
                            methods=("lp2",), dim=2, n=32, n_quick=16, precision=prec,
                            why="outcome, mass (exact) and energy; the front's deficit falls with resolution"))
-    out.append(Extreme("gresho-long", "Gresho vortex to t = 3 (long run)",
-                       build=lambda n, p, s: problems_nd.gresho_vortex(n, precision=p), t_end=3.0,
-                       error=_gresho_error, measure="mean |v_phi - exact|", bar=None, methods=("lp2",), dim=2,
-                       n=32, n_quick=16,
-                       why="stability and drift over ~100 vortex-edge crossings of a cell; the error is "
-                           "the known Gresho defect of issue 3"))
+    for name, t_long in (("gresho-long", 3.0), ("gresho-long-10", 10.0)):
+        out.append(Extreme(name, f"Gresho vortex to t = {t_long:g} (long run)",
+                           build=lambda n, p, s: problems_nd.gresho_vortex(n, precision=p), t_end=t_long,
+                           error=_gresho_error, measure="mean |v_phi - exact|", bar=None, methods=("lp2",),
+                           dim=2, n=32, n_quick=16,
+                           why=f"stability and drift over ~{round(100 * t_long / 3, -1):.0f} vortex-edge "
+                               "crossings of a cell; the error is the known Gresho defect of issue 3"))
     for label, jitter in (("jitter-20", 0.2), ("jitter-50", 0.5), ("random", None)):
         what = "uniformly random points" if jitter is None else f"a lattice jittered by {jitter:.0%}"
         out.append(Extreme(f"{label}-2d", f"uniform flow on {what} (periodic, Voronoi volumes), t = 0.2",
