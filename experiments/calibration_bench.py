@@ -3,7 +3,7 @@
     python experiments/calibration_bench.py gradient   # quick powder scene: grad vs FD, timings
     python experiments/calibration_bench.py memory     # gradient memory vs steps, +- checkpointing
     python experiments/calibration_bench.py calibrate  # the shipped example, start to end
-    python experiments/calibration_bench.py ratio      # gradient / forward time, two checkpoint schedules, interleaved
+    python experiments/calibration_bench.py ratio      # gradient / forward time, two checkpoint schedules, interleaved [--rounds=N]
     python experiments/calibration_bench.py fdsteps    # central differences in gamma at five steps
     python experiments/calibration_bench.py rows       # three rows: vmapped against one by one
 
@@ -231,7 +231,11 @@ if __name__ == "__main__":
         suffix += "_xla_defaults"
     fn = {"gradient": gradient, "memory": memory, "calibrate": calibrate_example, "ratio": ratio,
           "fdsteps": fd_steps, "rows": rows}[part]
-    res = fn()
+    kw = {}
+    for arg in sys.argv[2:]:
+        if arg.startswith("--rounds="):  # ratio: the number of interleaved rounds (default 3)
+            kw["rounds"] = int(arg.split("=", 1)[1])
+    res = fn(**kw)
     OUT.mkdir(exist_ok=True)
     (OUT / f"calibration_{part}{suffix}.json").write_text(json.dumps(res, indent=1))
     print(json.dumps(res, indent=1))

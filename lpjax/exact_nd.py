@@ -103,9 +103,9 @@ def sedov_alpha(gamma: float, dim: int) -> float:
     large that a vacuum forms at the centre: ``4/((dim+2)(gamma+1)) >= 2/(dim (gamma-1)
     + 2)``, i.e. gamma >= 7 for dim = 3).
     """
-    s, lnq, lnG, lnP, I = _sedov_curve(float(gamma), dim)
-    # -I[-1]: integrated from s = 0 downwards; add the core xi < xi_min at its pressure.
-    integral = -I[-1] + math.exp(lnP[-1]) / (gamma - 1.0) * math.exp(dim * _S_MIN) / dim
+    _, _, _, lnP, energy = _sedov_curve(float(gamma), dim)
+    # -energy[-1]: integrated from s = 0 downwards; add the core xi < xi_min at its pressure.
+    integral = -energy[-1] + math.exp(lnP[-1]) / (gamma - 1.0) * math.exp(dim * _S_MIN) / dim
     sigma = {1: 1.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}[dim]
     return sigma * (2.0 / (dim + 2)) ** 2 * integral
 

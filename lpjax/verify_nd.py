@@ -92,8 +92,8 @@ def sedov(n=61, dim=2, t_end=0.5, out=None, **options):
     Also reported, for the shape of the front: the radius where the density binned over
     annuli one lattice spacing wide falls through half its peak (interpolated), the front
     per 15-degree sector in 2D (:func:`sedov_fronts`), the number of particles that
-    stand beyond 1.1 R and move outwards (u_r > 0.2, a third of the post-shock speed: gas
-    thrown ahead of the shock), and the mean |rho - rho_exact(r)| over the particles
+    stand beyond 1.1 R and move outwards (u_r > 0.2, a third of the post-shock speed at
+    t = 0.5: gas thrown ahead of the shock), and the mean |rho - rho_exact(r)| over the particles
     (exact_nd.sedov_profile)."""
     prob = problems_nd.sedov(n, dim=dim)
     res = solver_nd.run(prob, t_end, **options)
