@@ -1,22 +1,24 @@
 """The shape of the 2D Sedov front (docs/verification.md, "sedov: the front's shape"): the
-same blast on the default lattice at two resolutions, on a jittered lattice, on a lattice
-turned by 30 degrees, and with two other energy deposits, measured with
+same blast on the default lattice at three resolutions, on a jittered lattice, on lattices
+turned by 5, 30 and 45 degrees, and with two other energy deposits, measured with
 lpjax.verify_nd.sedov_measures (the verify case's numbers: the peak radius it is held to,
-the half-height radius, the front per 15-degree sector, the particles thrown ahead).
+the half-height radius, the front per 15-degree sector, the particles thrown ahead, the
+energy beyond the shock and, in the periodic box, the particles' volumes over the box's).
 
-    python experiments/sedov_anisotropy.py            (about 10 minutes on one core)
-    python experiments/sedov_anisotropy.py --variants turned5-41 turned45-41 --tag _turned
+    python experiments/sedov_anisotropy.py            (about 8 minutes on this machine)
+    python experiments/sedov_anisotropy.py --variants turned5-41 --tag _turned5
 
 Writes experiments/results/sedov_anisotropy.json (rows merged by variant: a run replaces
 the rows of the variants it ran) and sedov_anisotropy{TAG}.png (density coloured over the
 particles of this run's variants, the self-similar shock drawn in).
 
 Variants (order 2, CFL 0.4, t = 0.5, E = 1, gamma 1.4; lpjax.problems_nd.sedov unless said):
-* lattice-41, lattice-61: the verify case's problem (quick and full sizes);
+* lattice-41, lattice-61, lattice-81: the verify case's problem (its quick and default sizes,
+  and finer);
 * jitter-41: each particle moved by up to 5% of the spacing per axis (uniform, seed 0);
-* turned30-41 (turnedA-n: by A degrees): the lattice turned by 30 degrees, a disk of radius
-  1.15 in free space (its edge a free surface, cold gas at P0 = 1e-6), so no lattice line
-  is along a sweep axis;
+* turned5-41, turned30-41, turned45-41 (turnedA-n: by A degrees): the lattice turned, a
+  disk of radius 1.15 in free space (its edge a free surface, cold gas at P0 = 1e-6), so
+  no lattice line is along a sweep axis;
 * centre-41: all the energy in the centre particle;
 * gauss-41: the energy spread with a Gaussian of one spacing (cut at four).
 """
@@ -87,7 +89,8 @@ def run(name):
     except Exception as e:  # noqa: BLE001  (a stop is a result here)
         return {"variant": name, "outcome": f"stopped: {type(e).__name__}: {e}",
                 "wall_s": time.perf_counter() - t0}, None
-    m = verify_nd.sedov_measures(res.state, T_END, 2, spacing=2 * L / n)
+    m = verify_nd.sedov_measures(res.state, T_END, 2, spacing=2 * L / n,
+                                 box_volume=float(np.prod(prob.box)) if prob.box else None)
     fr = np.array([np.nan if f is None else f for f in m["front_by_sector"]])
     axes = [0, 6, 12, 18]
     m["front_on_axes"] = float(np.nanmean(fr[axes]))
@@ -100,7 +103,8 @@ def run(name):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", nargs="*",
-                    default=["lattice-41", "lattice-61", "jitter-41", "turned30-41", "centre-41", "gauss-41"])
+                    default=["lattice-41", "lattice-61", "lattice-81", "jitter-41", "turned5-41", "turned30-41",
+                             "turned45-41", "centre-41", "gauss-41"])
     ap.add_argument("--tag", default="", help="suffix of the PNG's name")
     a = ap.parse_args(argv)
     import lpjax
@@ -114,7 +118,8 @@ def main(argv=None):
         if row["outcome"] == "ok":
             print(f"{name}: peak {row['rel_error']:+.3f}, half height {row['rel_error_half_height']:+.3f}, "
                   f"front on the axes {row['front_on_axes']:.3f} R, elsewhere {row['front_elsewhere_median']:.3f} R, "
-                  f"thrown ahead {row['thrown_ahead']}, peak rho {row['peak_density']:.2f}, "
+                  f"thrown ahead {row['thrown_ahead']}, energy beyond 1.05 R {row['energy_share_beyond']:.3f}, "
+                  f"volume / box {row.get('volume_over_box', float('nan')):.2f}, peak rho {row['peak_density']:.2f}, "
                   f"{row['steps']} steps, {row['wall_s']:.0f} s", flush=True)
         else:
             print(f"{name}: {row['outcome']}", flush=True)

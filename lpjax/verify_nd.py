@@ -97,7 +97,7 @@ def sedov(n=61, dim=2, t_end=0.5, out=None, **options):
     (exact_nd.sedov_profile)."""
     prob = problems_nd.sedov(n, dim=dim)
     res = solver_nd.run(prob, t_end, **options)
-    m = sedov_measures(res.state, t_end, dim, spacing=2 * 1.2 / n)
+    m = sedov_measures(res.state, t_end, dim, spacing=2 * 1.2 / n, box_volume=float(np.prod(prob.box)))
     if out:
         r = np.linalg.norm(np.asarray(res.state.x, float) - 1.2, axis=1)
         rr = np.linspace(0.0, r.max(), 600)
@@ -110,9 +110,13 @@ def sedov(n=61, dim=2, t_end=0.5, out=None, **options):
             "diagnostics": res.diagnostics, "bar": "|R - R_exact| / R_exact <= 2%"}
 
 
-def sedov_measures(state, t_end, dim, spacing, centre=1.2):
+def sedov_measures(state, t_end, dim, spacing, centre=1.2, box_volume=None):
     """The numbers :func:`sedov` reports for a blast state (E = 1, rho0 = 1, gamma 1.4)
-    centred at ``centre`` on every axis, ``spacing`` the initial lattice spacing."""
+    centred at ``centre`` on every axis, ``spacing`` the initial lattice spacing. With
+    ``box_volume`` (a periodic box's area or volume) also the particles' volumes summed
+    over it, sum_i m_i V_i / |box|, which a consistent partition of the box holds at 1,
+    and the share of the energy held by particles beyond 1.05 R, which the exact blast
+    holds at 0."""
     xc = np.asarray(state.x, float) - centre
     r = np.linalg.norm(xc, axis=1)
     rho = np.asarray(state.rho, float)
@@ -130,6 +134,11 @@ def sedov_measures(state, t_end, dim, spacing, centre=1.2):
          "half_height_radius": R_half, "rel_error_half_height": (R_half - R_ex) / R_ex,
          "thrown_ahead": int(np.sum((r > 1.1 * R_ex) & (ur > 0.2))),
          "l1_density_exact": float(np.mean(np.abs(rho - rho_ex)))}
+    m_i = np.asarray(state.m, float)
+    energy = m_i * (np.asarray(state.P, float) / rho / (1.4 - 1.0) + 0.5 * np.sum(np.asarray(state.u, float) ** 2, axis=1))
+    m["energy_share_beyond"] = float(np.sum(energy[r > 1.05 * R_ex]) / np.sum(energy))
+    if box_volume is not None:
+        m["volume_over_box"] = float(np.sum(m_i / rho) / box_volume)
     if dim == 2:
         fr = sedov_fronts(xc, rho) / R_ex
         m["front_by_sector"] = [None if np.isnan(f) else float(f) for f in fr]

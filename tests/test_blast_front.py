@@ -53,3 +53,29 @@ def test_an_empty_sector_has_no_front():
     assert np.all(np.isfinite(fronts[:13])) and np.all(np.isnan(fronts[13:]))
     with pytest.raises(ValueError, match="no front"):
         verify_nd.sedov_half_height_radius(np.hypot(*x.T), np.ones(len(x)), 0.1)
+
+
+def test_the_energy_beyond_the_shock_and_the_volume_over_the_box_are_read_back():
+    # the exact blast on a lattice filling a periodic box: no energy beyond 1.05 R, and
+    # the particles' volumes m V = h^2 fill the box; then one particle beyond the shock
+    # is given as much energy as all the others hold, and ten times its volume
+    from types import SimpleNamespace
+
+    x, h = _lattice(120)  # no particle at the centre, where the exact density is 0
+    r = np.hypot(x[:, 0], x[:, 1])
+    rho, u_r, p = exact_nd.sedov_profile(r, T, 1.0, 1.0, 1.4, 2)
+    u = u_r[:, None] * x / np.where(r > 0, r, 1.0)[:, None]
+    st = SimpleNamespace(x=x + 1.2, rho=rho, u=u, P=p, m=rho * h * h)
+    m = verify_nd.sedov_measures(st, T, 2, h, box_volume=2.4 ** 2)
+    assert m["energy_share_beyond"] == 0.0
+    assert m["volume_over_box"] == pytest.approx(1.0, rel=1e-12)
+    assert m["l1_density_exact"] < 1e-14 and m["thrown_ahead"] == 0  # x + 1.2 - 1.2: round-off
+    k = np.argmax(r)  # a box corner, far beyond R, where the exact gas holds no energy
+    e_sum = np.sum(st.m * (p / rho / 0.4 + 0.5 * np.sum(u * u, axis=1)))
+    rho_k, P_k = rho.copy(), p.copy()
+    rho_k[k] = rho[k] / 10  # ten times its volume
+    P_k[k] = 0.4 * e_sum * rho_k[k] / st.m[k]  # m P V / (gamma - 1) = e_sum
+    st = SimpleNamespace(x=st.x, rho=rho_k, u=u, P=P_k, m=st.m)
+    m = verify_nd.sedov_measures(st, T, 2, h, box_volume=2.4 ** 2)
+    assert m["energy_share_beyond"] == pytest.approx(0.5, rel=1e-12)
+    assert m["volume_over_box"] == pytest.approx(1.0 + 9 * h * h / 2.4 ** 2, rel=1e-12)
