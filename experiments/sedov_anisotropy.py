@@ -80,13 +80,14 @@ def problem(name):
 
 def run(name):
     from lpjax import solver_nd, verify_nd
+    from lpjax.errors import LPError
 
     prob = problem(name)
     n = int(name.rsplit("-", 1)[1])
     t0 = time.perf_counter()
     try:
         res = solver_nd.run(prob, T_END)
-    except Exception as e:  # noqa: BLE001  (a stop is a result here)
+    except LPError as e:  # a stop (non-physical or non-finite state) is a result here
         return {"variant": name, "outcome": f"stopped: {type(e).__name__}: {e}",
                 "wall_s": time.perf_counter() - t0}, None
     m = verify_nd.sedov_measures(res.state, T_END, 2, spacing=2 * L / n,
