@@ -20,7 +20,9 @@ Variants (order 2, CFL 0.4, t = 0.5, E = 1, gamma 1.4; lpjax.problems_nd.sedov u
   disk of radius 1.15 in free space (its edge a free surface, cold gas at P0 = 1e-6), so
   no lattice line is along a sweep axis;
 * centre-41: all the energy in the centre particle;
-* gauss-41: the energy spread with a Gaussian of one spacing (cut at four).
+* gauss-41: the energy spread with a Gaussian of one spacing (cut at four);
+* NAME@R: the variant NAME run with ``jump_ratio=R`` (lpjax.solver_nd.run; ``inf``: the
+  closure leaves no particle out), for example ``turned45-41@inf``.
 """
 from __future__ import annotations
 
@@ -47,6 +49,7 @@ def _deposit(r, h, how):
 
 
 def problem(name):
+    name = name.split("@")[0]
     import equinox as eqx
     import jax.numpy as jnp
 
@@ -83,10 +86,12 @@ def run(name):
     from lpjax.errors import LPError
 
     prob = problem(name)
-    n = int(name.rsplit("-", 1)[1])
+    base, _, ratio = name.partition("@")
+    n = int(base.rsplit("-", 1)[1])
+    opts = {"jump_ratio": float(ratio)} if ratio else {}
     t0 = time.perf_counter()
     try:
-        res = solver_nd.run(prob, T_END)
+        res = solver_nd.run(prob, T_END, **opts)
     except LPError as e:  # a stop (non-physical or non-finite state) is a result here
         return {"variant": name, "outcome": f"stopped: {type(e).__name__}: {e}",
                 "wall_s": time.perf_counter() - t0}, None

@@ -26,7 +26,8 @@ scene declares::
     gravity:    g (m/s^2); 0 builds a step without a gravity term
     numerics:   order, cfl, limiter, precision, chunk, closure, kappa (search radius in
                 local spacings; null: 2.5, lpjax.pairs.KAPPA), dissipation ("axis" or
-                "normal", lpjax.sweep.normal_jump)
+                "normal", lpjax.sweep.normal_jump), jump_ratio (the closure leaves out
+                particles across a larger pressure ratio, lpjax.sweep.jump; .inf: none)
     output:     dir, name, snapshots, plot, progress
 
 Unknown keys are refused, naming the key and the valid ones. :func:`run_case` writes, in
@@ -110,6 +111,7 @@ SCHEMA = {
         "closure": 20,
         "kappa": None,  # null: lpjax.pairs.KAPPA (2.5 in 2D)
         "dissipation": Choice("axis", "normal"),  # lpjax.sweep.normal_jump
+        "jump_ratio": 1.5,  # lpjax.sweep.jump (sweep.JUMP_RATIO); .inf closes the areas everywhere
     },
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }
@@ -409,7 +411,7 @@ def run_scene(cfg: Mapping, problem, *, diagnostic, frame, history_plot, history
     try:
         result = solver_nd.run(problem, s["t_end"], order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"],
                                chunk=nm["chunk"], closure=nm["closure"], kappa=nm["kappa"],
-                               dissipation=nm["dissipation"],
+                               dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"],
                                output_times=schedule[1:-1],
                                on_output=lambda st, t, step: write(next(pending), st, t, step),
                                progress=out["progress"])  # on_output at every time, t_end too

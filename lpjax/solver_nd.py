@@ -213,7 +213,7 @@ def _most_pairs(x, radius, cand, box):
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
-              gravity=None, volume_closure=0, kappa=None, dissipation="axis"):
+              gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO):
     @compiler.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
@@ -230,7 +230,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
-                                       kappa=kappa, dissipation=dissipation)
+                                       kappa=kappa, dissipation=dissipation, jump_ratio=jump_ratio)
                 dt_ok = jnp.isfinite(dt)  # else every particle moved by NaN: name the one whose ratio is NaN
                 info = info._replace(
                     first_bad=jnp.where(dt_ok, info.first_bad, jnp.argmax(~jnp.isfinite(ratio)).astype(jnp.int32)),
@@ -288,7 +288,8 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
-        volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis") -> ResultND:
+        volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
+        jump_ratio: float = sweep.JUMP_RATIO) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -307,8 +308,14 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     (the default: the jump of the sweep's velocity component) or "normal" (only that
     component of the pair's normal velocity jump, :func:`lpjax.sweep.normal_jump`; an
     option under study: it brakes a vortex less, docs/verification.md, **gresho**).
+    ``jump_ratio``: the closure leaves out the particles with a pair across a larger
+    pressure ratio (:func:`lpjax.sweep.jump`; default ``sweep.JUMP_RATIO``, 1.5); inf
+    closes the areas everywhere. An option under study: on a Sedov blast it keeps the
+    volumes and the front right, and on a lattice along the sweep axes it stops the run
+    (docs/verification.md, "sedov: the front's shape").
     """
     sweep.check_dissipation(dissipation)
+    jump_ratio = sweep.check_jump_ratio(jump_ratio)
     for name, v in (("closure", closure), ("volume_closure", volume_closure)):
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
             raise ValueError(f"{name} must be a non-negative number of iterations; got {v!r}")
@@ -343,7 +350,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
-                               gravity, int(volume_closure), kappa, dissipation)
+                               gravity, int(volume_closure), kappa, dissipation, jump_ratio)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein, why) = out
                 energy_in += float(ein)

@@ -150,14 +150,23 @@ def _smooth_extremum(pairs: Pairs, a, b, h, axis: int):
 JUMP_RATIO = 1.5  # a pair across a pressure jump larger than this leaves the closure
 
 
-def jump(pairs: Pairs, P):
-    """Particles with a pair across a pressure jump, max(P_j / P_i, P_i / P_j) > JUMP_RATIO:
-    the closure correction leaves them (lpjax.geometry.close), since behind a shock the
-    closure residual is what keeps particles ordered (docs/method_nd.md)."""
+def jump(pairs: Pairs, P, ratio: float = JUMP_RATIO):
+    """Particles with a pair across a pressure jump, max(P_j / P_i, P_i / P_j) > ``ratio``
+    (JUMP_RATIO by default): the closure correction leaves them (lpjax.geometry.close),
+    since behind a shock the closure residual is what keeps particles ordered
+    (docs/method_nd.md). ``ratio`` = inf leaves none out."""
     Pj = P[pairs.j]
     Pi = P[:, None]
     big, small = jnp.maximum(Pi, Pj), jnp.minimum(Pi, Pj)
-    return jnp.any(pairs.mask & (big > JUMP_RATIO * small), axis=1)
+    return jnp.any(pairs.mask & (big > ratio * small), axis=1)
+
+
+def check_jump_ratio(ratio) -> float:
+    """The closure's pressure-jump ratio (:func:`jump`), checked: a number > 1, or inf."""
+    if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not ratio > 1.0:
+        raise ValueError(f"jump_ratio must be a number > 1 (inf: the closure leaves no particle out); "
+                         f"got {ratio!r}")
+    return float(ratio)
 
 
 DISSIPATIONS = ("axis", "normal")
@@ -247,9 +256,11 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
-          dissipation: str = "axis"):
+          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
+    ``jump_ratio``: the pressure ratio across a pair above which the closure leaves a
+    particle out (:func:`jump`).
     ``dissipation``: "axis" (the default) dissipates the jump of u_a in every pair's
     Riemann problem, "normal" only the axis component of the normal jump
     (:func:`normal_jump`).
@@ -270,7 +281,7 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     div = component(gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
-    at_jump = jump(pairs, state.P) if (closure or dissipation == "normal") else None
+    at_jump = jump(pairs, state.P, jump_ratio) if (closure or dissipation == "normal") else None
     A = close(pairs, A0, geo.surface | at_jump, closure) if closure else A0
     Av = close_exact(pairs, A0, geo.surface, volume_closure) if volume_closure else A
     Ag = ghost_area(geo, axis)
@@ -387,12 +398,13 @@ def kick(state: Particles, gravity, dt):
 def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K: int,
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
-         kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True):
+         kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
+         jump_ratio: float = JUMP_RATIO):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
     :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
-    ``dissipation``: "axis" or "normal", as in :func:`sweep`.
+    ``dissipation``: "axis" or "normal", and ``jump_ratio``, as in :func:`sweep`.
 
     ``scan_sweeps``: with a traced parity the sweeps are one sweep in a ``lax.scan`` over
     the sequence, so the step's program holds one sweep rather than 2 d - 1 (compile time
@@ -422,7 +434,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                         step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa,
-                        dissipation=dissipation)
+                        dissipation=dissipation, jump_ratio=jump_ratio)
         earlier = first >= 0  # an earlier sweep's particle went bad first
         return (new, jnp.minimum(lvl, si.level), ill | si.ill, surf | si.surface,
                 jnp.maximum(cnt, si.pair_count.astype(jnp.int32)), jnp.where(earlier, first, si.first_bad),

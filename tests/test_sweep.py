@@ -226,6 +226,28 @@ def test_volume_closure_conserves_the_box_volume():
     assert abs(res.conservation["energy_rel_drift"]) < 1e-13
 
 
+def test_closing_the_areas_at_the_jumps_too_gets_the_collision_star_state():
+    """The same collision with jump_ratio=inf: the closure leaves out no particle, the
+    shocked ones included, so the volume equation's areas close there too. The star
+    density comes to 1.580 against the exact 1.576, where the default (jump_ratio 1.5)
+    gives 1.486; the total volume is within 2% of the box's (the 20 Jacobi sweeps close
+    the areas approximately). On Sedov the same option keeps the volumes right, and on a
+    lattice along the sweep axes it stops the run (docs/verification.md, "sedov: the
+    front's shape")."""
+    prob = problems_nd.stream_collision(20, rows=8)
+    res = solver_nd.run(prob, 0.15, jump_ratio=float("inf"))
+    x = np.asarray(res.state.x[:, 0])
+    star = np.median(np.asarray(res.state.rho)[np.abs(x - 1.0) < 0.15])
+    assert abs(star / 1.5759 - 1) < 0.01
+    assert abs(float(jnp.sum(res.state.volume)) / (2.0 * 8 / 20) - 1) < 0.02
+    assert abs(res.conservation["energy_rel_drift"]) < 1e-13
+    default = solver_nd.run(prob, 0.15)
+    star0 = np.median(np.asarray(default.state.rho)[np.abs(np.asarray(default.state.x[:, 0]) - 1.0) < 0.15])
+    assert star0 / 1.5759 - 1 < -0.05  # the default's known deficit (docs/verification.md)
+    from lpjax import scene_nd
+    assert scene_nd.SCHEMA["numerics"]["jump_ratio"] == sweep.JUMP_RATIO  # a scene's default is the solver's
+
+
 def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
     """A single row of particles between two walls, no free surfaces: every fit matrix G_i
     is rank one (all pairs on the line), so every particle but the two whose mirror ghosts
@@ -418,6 +440,9 @@ def test_bad_input_is_refused():
             solver_nd.run(prob, 0.1, kappa=kappa)
     with pytest.raises(ValueError, match="dissipation must be one of axis, normal"):
         solver_nd.run(prob, 0.1, dissipation="roe")
+    for ratio in (1.0, 0.5, "2", True, float("nan")):
+        with pytest.raises(ValueError, match="jump_ratio must be a number > 1"):
+            solver_nd.run(prob, 0.1, jump_ratio=ratio)
 
 
 def test_strang_sequence():
