@@ -311,8 +311,8 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     ``jump_ratio``: the closure leaves out the particles with a pair across a larger
     pressure ratio (:func:`lpjax.sweep.jump`; default ``sweep.JUMP_RATIO``, 1.5); inf
     closes the areas everywhere. An option under study: on a Sedov blast it keeps the
-    volumes and the front right, and on a lattice along the sweep axes it stops the run
-    (docs/verification.md, "sedov: the front's shape").
+    volumes and the front right, but on a lattice along the sweep axes it stops the run,
+    and 2D Sod's error doubles (docs/verification.md, "sedov: the front's shape").
     """
     sweep.check_dissipation(dissipation)
     jump_ratio = sweep.check_jump_ratio(jump_ratio)
