@@ -33,7 +33,7 @@ from .pairs import STEP_SLACK, check_kappa, compact, search_radius, step_reach
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
-FIELDS = ("x", "V", "u", "P")
+FIELDS = sweep.FIELDS  # ("x", "V", "u", "P"): a failed step's field is named by its index
 CUTOFF_MARGIN = 1.25  # the list's cutoff is this times the largest radius at allocation
 # What made a chunk stop for a reallocation (bit b of its cause): in diagnostics
 # "reallocation_causes", counted by name.
@@ -91,8 +91,7 @@ def step_failure(info, new, walls=None):
     as non-physical as V <= 0; ``particle`` and ``non-finite first``:
     :func:`lpjax.sweep.failed_particle`; ``field``: the index in FIELDS of that particle's
     first non-finite field (0 when all are finite)."""
-    fin = jnp.stack([jnp.all(jnp.isfinite(getattr(new, f)).reshape(new.n, -1), axis=1)
-                     for f in FIELDS])  # (4, N)
+    fin = sweep.finite_fields(new)  # (4, N)
     broken = info.level < 0
     if walls is not None:
         broken = broken | walls.outside(new.x)

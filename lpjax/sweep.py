@@ -80,10 +80,17 @@ class SweepInfo(NamedTuple):
     first_nonfinite: jnp.ndarray  # () bool: first_bad's fields were non-finite then
 
 
+FIELDS = ("x", "V", "u", "P")  # the rows of finite_fields
+
+
+def finite_fields(state: Particles):
+    """(len(FIELDS), N): each field of each particle is finite."""
+    return jnp.stack([jnp.all(jnp.isfinite(getattr(state, f)).reshape(state.n, -1), axis=1) for f in FIELDS])
+
+
 def _finite(state: Particles):
     """(N,) every field of the particle is finite."""
-    return (jnp.isfinite(state.V) & jnp.isfinite(state.P) & jnp.all(jnp.isfinite(state.u), axis=1)
-            & jnp.all(jnp.isfinite(state.x), axis=1))
+    return jnp.all(finite_fields(state), axis=0)
 
 
 def _first_bad(new: Particles, level):

@@ -332,11 +332,10 @@ def sedov_radii(x, rho, t, width, L=1.2):
     1 + (max - 1) / 2), R_peak the annulus of the peak (lpjax.verify_nd.sedov's measure,
     there with 0.01-wide bins), R_exact the self-similar radius."""
     from .exact_nd import sedov_shock_radius
+    from .verify_nd import annulus_means
     r = np.linalg.norm(np.asarray(x, float) - L, axis=1)
-    rho = np.asarray(rho, float)
     edges = np.arange(0.0, L + 0.5 * width, width)
-    k = np.digitize(r, edges)
-    prof = np.array([rho[k == i].mean() if np.any(k == i) else 1.0 for i in range(1, len(edges))])
+    prof = annulus_means(r, rho, edges, empty=1.0)
     centres = 0.5 * (edges[1:] + edges[:-1])
     above = np.flatnonzero(prof > 1.0 + 0.5 * (prof.max() - 1.0))
     return float(centres[above[-1]]), float(centres[np.argmax(prof)]), \

@@ -121,8 +121,7 @@ def sedov_measures(state, t_end, dim, spacing, centre=1.2, box_volume=None):
     r = np.linalg.norm(xc, axis=1)
     rho = np.asarray(state.rho, float)
     edges = np.linspace(0, 1.2, 121)
-    k = np.digitize(r, edges)
-    prof = np.array([rho[k == i].mean() if np.any(k == i) else 0.0 for i in range(1, len(edges))])
+    prof = annulus_means(r, rho, edges, empty=0.0)
     centres = 0.5 * (edges[1:] + edges[:-1])
     R_num = float(centres[np.argmax(prof)])
     R_ex = float(exact_nd.sedov_shock_radius(t_end, 1.0, 1.0, 1.4, dim))
@@ -147,19 +146,23 @@ def sedov_measures(state, t_end, dim, spacing, centre=1.2, box_volume=None):
     return m
 
 
+def annulus_means(r, values, edges, empty=np.nan):
+    """The mean of ``values`` over the particles in each annulus edges[k] <= r < edges[k+1]
+    (len(edges) - 1 of them), ``empty`` where an annulus holds none."""
+    r, values = np.asarray(r, float), np.asarray(values, float)
+    k = np.digitize(r, edges)
+    return np.array([values[k == i].mean() if np.any(k == i) else empty for i in range(1, len(edges))])
+
+
 def sedov_half_height_radius(r, rho, width, rho0=1.0):
     """Outermost radius where the density averaged over annuli ``width`` wide falls through
     rho0 + (peak - rho0) / 2, interpolated linearly between the annuli's centres: the
     middle of a captured front. Empty annuli are skipped."""
-    r, rho = np.asarray(r, float), np.asarray(rho, float)
+    r = np.asarray(r, float)
     edges = np.arange(0.0, r.max() + width, width)
-    k = np.digitize(r, edges)
-    c, p = [], []
-    for i in range(1, len(edges)):
-        if np.any(k == i):
-            c.append(0.5 * (edges[i - 1] + edges[i]))
-            p.append(rho[k == i].mean())
-    c, p = np.array(c), np.array(p)
+    p = annulus_means(r, rho, edges)
+    held = ~np.isnan(p)
+    c, p = 0.5 * (edges[1:] + edges[:-1])[held], p[held]
     if not p.max() > rho0:
         raise ValueError(f"no front: the annulus-averaged density never exceeds the ambient {rho0}")
     half = rho0 + 0.5 * (p.max() - rho0)
