@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -104,13 +105,27 @@ def compact(x, radius, cand, K: int, box=None) -> Pairs:
     if band is not None:  # the cell list below the band, the wide part from it on
         below = dist2 < jnp.asarray(band, dist2.dtype) ** 2
         keep = keep & jnp.where(jnp.arange(M) < narrow, below, ~below)
-    count = jnp.sum(keep, axis=1)
-    slot = jnp.cumsum(keep, axis=1) - 1
+    running = prefix_count(keep)
+    count = running[:, -1]
+    slot = running - 1
     slot = jnp.where(keep & (slot < K), slot, K)  # column K collects what is not kept
     rr = jnp.broadcast_to(rows, (N, M))
     j_c = jnp.zeros((N, K + 1), cand.dtype).at[rr, slot].set(jj)[:, :K]
     m_c = jnp.zeros((N, K + 1), bool).at[rr, slot].set(keep)[:, :K]
     return refresh(Pairs(j_c, m_c, None, None, count), x, radius, box)  # offsets and weights
+
+
+def prefix_count(keep):
+    """The running count of True along each row of ``keep`` (N, M), inclusive, int32: a
+    kept candidate's slot plus one. A scan over the M columns, each step one (N,) add:
+    XLA's CPU cumsum along the rows (a reduce-window, in int64 under x64) took 3 times as
+    long at N = 1e4, M = 90 (docs/performance.md, "The pair compaction's running count")."""
+    def column(c, k):
+        c = c + k
+        return c, c
+
+    _, running = jax.lax.scan(column, jnp.zeros(keep.shape[0], jnp.int32), keep.T.astype(jnp.int32))
+    return running.T
 
 
 def refresh(p: Pairs, x, radius, box=None) -> Pairs:

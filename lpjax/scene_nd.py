@@ -51,8 +51,10 @@ import numpy as np
 
 from . import io as lpio
 from .config import Choice, ConfigError, Required, dump_config, load_config, set_by_dotted, validate
+from .geometry import CLOSURE_ITERS
 from .scene1d import SCHEMA as SCHEMA_1D
 from .scene1d import _check_numerics, _check_output, _count, _fields, _new_run_dir, _number
+from .sweep import JUMP_RATIO
 
 __all__ = ["KINDS", "SCHEMA", "resolve", "load_case", "build_problem", "run_case", "splash"]
 
@@ -108,10 +110,10 @@ SCHEMA = {
         "limiter": Choice("extremum", "vanleer", "none"),
         "precision": Choice("float64", "float32"),
         "chunk": 64,
-        "closure": 20,
+        "closure": CLOSURE_ITERS,  # Jacobi sweeps of the area closure (lpjax.geometry.close)
         "kappa": None,  # null: lpjax.pairs.KAPPA (2.5 in 2D)
         "dissipation": Choice("axis", "normal"),  # lpjax.sweep.normal_jump
-        "jump_ratio": 1.5,  # lpjax.sweep.jump (sweep.JUMP_RATIO); .inf closes the areas everywhere
+        "jump_ratio": JUMP_RATIO,  # lpjax.sweep.jump; .inf closes the areas everywhere
     },
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }

@@ -8,7 +8,7 @@ import pytest
 from lpjax import neighbours, problems_nd, solver_nd, sweep
 from lpjax.errors import NonFiniteStateError, NonPhysicalStateError
 from lpjax.geometry import build, close, close_exact, ghost_area, pair_area, sector_directions
-from lpjax.pairs import all_pairs, compact, search_radius
+from lpjax.pairs import all_pairs, compact, prefix_count, search_radius
 
 
 def _lattice_pairs(n=12, jitter=0.0, dim=2, seed=0):
@@ -52,6 +52,25 @@ def test_cell_list_pairs_equal_all_pairs(dim):
         b = sorted(np.asarray(slow.j[i])[np.asarray(slow.mask[i])].tolist())
         assert a == b
     assert int(jnp.max(fast.count)) <= 64
+
+
+def test_prefix_count_is_the_running_sum_and_compact_keeps_the_candidate_order():
+    """The compaction's running count (a scan over the candidate columns) against numpy's
+    cumsum, and the slots it gives: each row's pairs in candidate order, the count
+    including the ones beyond K (overflow)."""
+    rng = np.random.default_rng(3)
+    keep = rng.uniform(size=(37, 90)) < 0.3
+    got = np.asarray(prefix_count(jnp.asarray(keep)))
+    assert got.dtype == np.int32 and np.array_equal(got, np.cumsum(keep, axis=1))
+    x, vol, r, box = _lattice_pairs(n=12, jitter=0.3)
+    nset = neighbours.allocate(x, r * 1.25, box=box, periodic=True)
+    full, cut = compact(x, r, nset.idx, 64, box), compact(x, r, nset.idx, 5, box)
+    assert np.array_equal(np.asarray(full.count), np.asarray(cut.count)) and int(jnp.min(cut.count)) > 5
+    idx = np.asarray(nset.idx)
+    for i in range(0, x.shape[0], 7):
+        order = [int(c) for c in idx[i] if c in set(np.asarray(full.j[i])[np.asarray(full.mask[i])].tolist())]
+        assert np.asarray(full.j[i])[: len(order)].tolist() == order
+        assert np.asarray(cut.j[i]).tolist() == order[:5]
 
 
 @pytest.mark.parametrize("periodic", [True, False])
@@ -244,8 +263,6 @@ def test_closing_the_areas_at_the_jumps_too_gets_the_collision_star_state():
     default = solver_nd.run(prob, 0.15)
     star0 = np.median(np.asarray(default.state.rho)[np.abs(np.asarray(default.state.x[:, 0]) - 1.0) < 0.15])
     assert star0 / 1.5759 - 1 < -0.05  # the default's known deficit (docs/verification.md)
-    from lpjax import scene_nd
-    assert scene_nd.SCHEMA["numerics"]["jump_ratio"] == sweep.JUMP_RATIO  # a scene's default is the solver's
 
 
 def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
