@@ -88,6 +88,7 @@ def sod_2d(n=100, out=None, **options):
 def sedov(n=61, dim=2, t_end=0.5, out=None, **options):
     """Sedov blast (gamma 1.4, E = 1, rho0 = 1): shock radius, taken where the binned
     density peaks, against the self-similar R(t) (exact_nd.sedov_shock_radius). Bar: 2%.
+    ``dim`` 3 is the case ``sedov-3d`` (n^3 particles; 25 by default, 21 with --quick).
 
     Also reported, for the shape of the front: the radius where the density binned over
     annuli one lattice spacing wide falls through half its peak (interpolated), the front
@@ -365,6 +366,7 @@ def disorder(ns=(16, 32, 64, 128), jitter=0.2, out=None):
 
 
 CASES_ND = {"gresho": gresho, "disorder": disorder, "yee": yee, "sod-2d": sod_2d, "sedov": sedov, "noh": noh, "vacuum-disk": vacuum_disk,
-            "vacuum-ball": lambda out=None, **kw: vacuum_disk(dim=3, out=out, **kw)}
+            "vacuum-ball": lambda out=None, **kw: vacuum_disk(dim=3, out=out, **kw),
+            "sedov-3d": lambda n=25, out=None, **kw: sedov(n=n, dim=3, out=out, **kw)}
 QUICK_ND = {"gresho": dict(ns=(32, 64)), "disorder": dict(ns=(16, 32, 64)), "yee": dict(ns=(32, 64)), "sod-2d": dict(n=50), "sedov": dict(n=41), "noh": dict(n=24),
-            "vacuum-disk": dict(ns=(12, 24)), "vacuum-ball": dict(ns=(8, 12))}
+            "vacuum-disk": dict(ns=(12, 24)), "vacuum-ball": dict(ns=(8, 12)), "sedov-3d": dict(n=21)}
