@@ -57,7 +57,7 @@ def test_cell_list_pairs_equal_all_pairs(dim):
 def test_prefix_count_is_the_running_sum_and_compact_keeps_the_candidate_order():
     """The compaction's running count (a scan over the candidate columns) against numpy's
     cumsum, and the slots it gives: each row's pairs in candidate order, the count
-    including the ones beyond K (overflow)."""
+    including the ones beyond K (overflow), and no pairs from no candidates."""
     rng = np.random.default_rng(3)
     keep = rng.uniform(size=(37, 90)) < 0.3
     got = np.asarray(prefix_count(jnp.asarray(keep)))
@@ -68,9 +68,12 @@ def test_prefix_count_is_the_running_sum_and_compact_keeps_the_candidate_order()
     assert np.array_equal(np.asarray(full.count), np.asarray(cut.count)) and int(jnp.min(cut.count)) > 5
     idx = np.asarray(nset.idx)
     for i in range(0, x.shape[0], 7):
-        order = [int(c) for c in idx[i] if c in set(np.asarray(full.j[i])[np.asarray(full.mask[i])].tolist())]
+        kept = set(np.asarray(full.j[i])[np.asarray(full.mask[i])].tolist())
+        order = [int(c) for c in idx[i] if c in kept]
         assert np.asarray(full.j[i])[: len(order)].tolist() == order
         assert np.asarray(cut.j[i]).tolist() == order[:5]
+    none = compact(x, r, jnp.zeros((x.shape[0], 0), jnp.int32), 5, box)  # no candidates (an isolated particle)
+    assert int(jnp.max(none.count)) == 0 and not bool(jnp.any(none.mask))
 
 
 @pytest.mark.parametrize("periodic", [True, False])
