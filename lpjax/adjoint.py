@@ -76,6 +76,7 @@ class Plan(eqx.Module):
     forward_steps: int = eqx.field(static=True)
     kappa: float | None = eqx.field(static=True, default=None)
     dissipation: str = eqx.field(static=True, default="axis")
+    jump_ratio: float = eqx.field(static=True, default=sweep.JUMP_RATIO)
 
 
 class LPState(eqx.Module):
@@ -99,7 +100,7 @@ class SolverState(eqx.Module):
 def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
          closure: int = CLOSURE_ITERS, step_margin: float = 1.25, pair_margin: float = 1.5,
          capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None,
-         dissipation: str = "axis"):
+         dissipation: str = "axis", jump_ratio: float = sweep.JUMP_RATIO):
     """Run ``problem`` forward (:func:`lpjax.solver_nd.run`) and size a differentiated run.
 
     The forward run has no intermediate output times, so that its steps are the ones
@@ -109,8 +110,8 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     CUTOFF_MARGIN); jax-md's buffer has ``capacity_multiplier``
     head room; K is ``pair_margin`` times the largest pair count and ``max_steps``
     ``step_margin`` times the forward run's steps (plus 16). ``kappa`` (the search radius
-    in local spacings) and ``dissipation``: as :func:`lpjax.solver_nd.run`'s. A run with
-    other parameters (a gradient's neighbourhood, or a calibration's iterates) may need
+    in local spacings), ``dissipation`` and ``jump_ratio``: as :func:`lpjax.solver_nd.run`'s.
+    A run with other parameters (a gradient's neighbourhood, or a calibration's iterates) may need
     more; it says so (:class:`CapacityError`) rather than drop anything.
 
     Returns:
@@ -130,8 +131,9 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
                          f"{step_margin}, {pair_margin}, {box_margin}")
     dim = problem.state.dim
     kappa = check_kappa(kappa)
+    jump_ratio = sweep.check_jump_ratio(jump_ratio)
     fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure, kappa=kappa,
-              dissipation=dissipation)
+              dissipation=dissipation, jump_ratio=jump_ratio)
     x0, x1 = np.asarray(problem.state.x), np.asarray(fwd.state.x)
     lo, hi = np.minimum(x0.min(0), x1.min(0)), np.maximum(x0.max(0), x1.max(0))
     lo, hi = lo - box_margin * (hi - lo), hi + box_margin * (hi - lo)
@@ -142,7 +144,7 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     K = max(8, int(math.ceil(pair_margin * fwd.diagnostics["max_pairs"])) + 2)
     p = Plan(nset, K, int(math.ceil(step_margin * fwd.steps)) + 16, float(t_end), int(order),
              float(cfl), normalize_limiter(limiter), int(closure), None, bool(problem.surfaces),
-             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa, dissipation)
+             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa, dissipation, jump_ratio)
     return p, fwd
 
 
@@ -171,7 +173,7 @@ class LPSolver(diffrax.AbstractSolver):
                                order=p.order, limiter=p.limiter, K=p.K, box=None,
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
                                gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
-                               kappa=p.kappa, dissipation=p.dissipation,
+                               kappa=p.kappa, dissipation=p.dissipation, jump_ratio=p.jump_ratio,
                                scan_sweeps=False)  # reverse mode is faster through unrolled sweeps
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         reach = STEP_SLACK * jnp.max(r1)  # what the next step's pairs need (pairs.step_reach)

@@ -61,6 +61,25 @@ def test_rollout_reproduces_the_forward_run(model):
         calibrate.row_jacobian(model, TRUE, INTENSITY.max(), outputs=(2,))
 
 
+def test_the_scenes_jump_ratio_reaches_the_differentiated_step(model):
+    """A scene's numerics.jump_ratio is the differentiated run's too: the plan carries it,
+    and the rollout lands on the forward run made with it (and not on the default's), so a
+    calibration fits the scheme the scene runs. A ratio not above 1 is refused."""
+    cfg = load_case("configs/powder-trough.yaml", ["scene.n=8", f"scene.t_end={T_END}", "numerics.jump_ratio=.inf"])
+    m = calibrate.SplashModel(cfg)
+    plan, fwd = m.make_plan(TRUE, [INTENSITY.max()])
+    assert plan.jump_ratio == float("inf")
+    prob = m.problem_at(TRUE, INTENSITY.max())
+    out, status = compiler.jit(lambda s, e: adjoint.rollout(s, e, plan))(prob.state, prob.eos)
+    adjoint.check(status)
+    v, v_fwd = float(out.u[:, 1].max()), float(fwd.state.u[:, 1].max())
+    assert int(status.steps) == fwd.steps and abs(v - v_fwd) < 1e-12 * abs(v_fwd)
+    v_default = float(model.forward.state.u[:, 1].max())
+    assert abs(v - v_default) > 1e-6 * abs(v_default)  # the option changes the run, so the check can fail
+    with pytest.raises(ValueError, match="jump_ratio must be a number > 1"):
+        adjoint.plan(prob, T_END, jump_ratio=1.0)
+
+
 def test_splash_gradient_matches_central_differences(model):
     """d v / d theta and d h / d theta (splash velocity, lift height) for the three closure
     coefficients and the beam-to-pressure coefficient, by reverse mode through the whole
