@@ -212,7 +212,8 @@ def _most_pairs(x, radius, cand, box):
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
-              gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO):
+              gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO,
+              shock_volume=None):
     @compiler.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
@@ -229,7 +230,8 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
-                                       kappa=kappa, dissipation=dissipation, jump_ratio=jump_ratio)
+                                       kappa=kappa, dissipation=dissipation, jump_ratio=jump_ratio,
+                                       shock_volume=shock_volume)
                 dt_ok = jnp.isfinite(dt)  # else every particle moved by NaN: name the one whose ratio is NaN
                 info = info._replace(
                     first_bad=jnp.where(dt_ok, info.first_bad, jnp.argmax(~jnp.isfinite(ratio)).astype(jnp.int32)),
@@ -288,7 +290,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
         volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
-        jump_ratio: float = sweep.JUMP_RATIO) -> ResultND:
+        jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -312,8 +314,19 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     closes the areas everywhere. An option under study: on a Sedov blast it keeps the
     volumes and the front right, but on a lattice along the sweep axes it stops the run,
     and 2D Sod's error doubles (docs/verification.md, "sedov: the front's shape").
+    ``shock_volume``: None (the default), or a pressure ratio: each step ends by
+    projecting the specific volume onto the particle configuration at the particles with a
+    pair across a larger pressure ratio (:mod:`lpjax.shock_volume`; 3 is the value
+    measured most). An option under study, for the forward run only (not in scenes, nor in
+    :mod:`lpjax.adjoint`): Noh's post-shock density comes to within 5% of 16, and a Sedov
+    blast keeps most of its energy inside the shock, but 2D Sod's error grows by 10 to
+    20% (docs/verification.md, "The volume at a shock"). Not with solid walls.
     """
     sweep.check_dissipation(dissipation)
+    shock_volume = sweep.check_shock_volume(shock_volume)
+    if shock_volume is not None and problem.walls is not None:
+        raise ValueError("shock_volume is not supported with solid walls: the kernel volume of a particle "
+                         "by a wall would miss the particles behind it")
     jump_ratio = sweep.check_jump_ratio(jump_ratio)
     for name, v in (("closure", closure), ("volume_closure", volume_closure)):
         if not (isinstance(v, int) and not isinstance(v, bool) and v >= 0):
@@ -349,7 +362,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
-                               gravity, int(volume_closure), kappa, dissipation, jump_ratio)
+                               gravity, int(volume_closure), kappa, dissipation, jump_ratio, shock_volume)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein, why) = out
                 energy_in += float(ein)

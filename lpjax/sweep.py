@@ -64,6 +64,7 @@ from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .materials import same_material
 from .pairs import STEP_SLACK, Pairs, compact, refresh, search_radius
 from .scheme1d import admissible
+from .shock_volume import project as project_shock_volume
 from .state import Particles
 
 
@@ -177,6 +178,16 @@ def check_jump_ratio(ratio) -> float:
 
 
 DISSIPATIONS = ("axis", "normal")
+
+
+def check_shock_volume(ratio) -> float | None:
+    """The shock-volume projection's pressure ratio (:mod:`lpjax.shock_volume`), checked:
+    None (off) or a finite number > 1."""
+    if ratio is None:
+        return None
+    if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not (1.0 < ratio < float("inf")):
+        raise ValueError(f"shock_volume must be None (off) or a finite pressure ratio > 1; got {ratio!r}")
+    return float(ratio)
 
 
 def check_dissipation(dissipation: str) -> str:
@@ -406,12 +417,15 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
          kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
-         jump_ratio: float = JUMP_RATIO):
+         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
     :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
     ``dissipation``: "axis" or "normal", and ``jump_ratio``, as in :func:`sweep`.
+    ``shock_volume``: None (the default), or a pressure ratio: the step ends by projecting
+    V onto the configuration at the particles with a pair across a larger pressure ratio
+    (:func:`jump`; :mod:`lpjax.shock_volume`; opt-in).
 
     ``scan_sweeps``: with a traced parity the sweeps are one sweep in a ``lax.scan`` over
     the sequence, so the step's program holds one sweep rather than 2 d - 1 (compile time
@@ -457,6 +471,12 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
         carry, _ = jax.lax.scan(one_sweep, carry, (axes, fracs))
     new, lvl, ill, surf, cnt, first, first_nf = carry
     info = SweepInfo(lvl, ill, surf, cnt, first, first_nf)
+    if shock_volume is not None:
+        select = jump(base, new.P, shock_volume)
+        same = same_material(eos, base.j)
+        if same is not None:  # a kernel across a material interface would mix two densities
+            select = select & ~jnp.any(base.mask & ~same, axis=1)
+        new, _ = project_shock_volume(new, eos, base, select, surf, kappa, box)
     if gravity is not None:
         new = kick(new, gravity, 0.5 * dt)
     return new, info
