@@ -319,8 +319,8 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     pair across a larger pressure ratio (:mod:`lpjax.shock_volume`; 3 is the value
     measured most). An option under study, for the forward run only (not in scenes, nor in
     :mod:`lpjax.adjoint`): Noh's post-shock density comes to within 5% of 16, and a Sedov
-    blast keeps most of its energy inside the shock, but 2D Sod's error grows by 10 to
-    20% (docs/verification.md, "The volume at a shock"). Not with solid walls.
+    blast keeps most of its energy inside the shock, but 2D Sod's error grows by 8 to
+    18% (docs/verification.md, "The volume at a shock"). Not with solid walls.
     """
     sweep.check_dissipation(dissipation)
     shock_volume = sweep.check_shock_volume(shock_volume)
