@@ -40,6 +40,7 @@ import math
 
 import jax.numpy as jnp
 
+from .eos import safe_sqrt
 from .pairs import STEP_SLACK, Pairs, refresh, search_radius, wendland
 from .scheme1d import admissible
 from .state import Particles
@@ -58,7 +59,7 @@ def kernel_volume(pairs: Pairs, x, volume, kappa: float | None = None, box=None)
     dim = x.shape[1]
     r = search_radius(volume, dim, kappa, box=box) * STEP_SLACK
     p = refresh(pairs, x, r, box)
-    q = jnp.sqrt(jnp.sum(p.d * p.d, axis=-1)) / r[:, None]
+    q = safe_sqrt(jnp.sum(p.d * p.d, axis=-1)) / r[:, None]  # empty slots: d = 0, no NaN gradient
     total = 1.0 + jnp.sum(jnp.where(p.mask, wendland(q), 0.0), axis=1)
     return r ** dim * KERNEL_INTEGRAL[dim] / total, p
 
