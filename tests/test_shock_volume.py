@@ -4,7 +4,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from lpjax import problems_nd, shock_volume, solver_nd
+from lpjax import problems_nd, shock_volume, solver_nd, sweep
 from lpjax.pairs import STEP_SLACK, all_pairs, search_radius, wendland
 from lpjax.walls import Walls
 
@@ -54,10 +54,13 @@ def test_noh_post_shock_density_with_the_shock_volume():
     configuration at the shock, the median density on 0.08 < r < 0.16 is within 5% of the
     exact 16 (15.54 measured with a ratio of 3; the default scheme gives 9.18,
     docs/verification.md), and mass and energy stay conserved (the projection keeps e and
-    changes only V and P)."""
+    changes only V and P). The disk is cut at r = 0.875, a subset of the same lattice: the
+    gas that reaches the shock by t = 0.6 starts inside r = 0.8, and the cold surface's
+    rarefaction moves at 1e-3; the full disk gives 15.5424, this 15.5410, in the same 215
+    steps, in two thirds of the time."""
     from lpjax.verify_nd import noh_post_shock_density
 
-    prob = problems_nd.noh(24, dim=2)
+    prob = problems_nd.noh(24, dim=2, radius=0.875)
     res = solver_nd.run(prob, 0.6, shock_volume=3.0)
     assert abs(noh_post_shock_density(res.state) / 16.0 - 1) < 0.05
     assert res.conservation["mass_rel_change"] == 0.0
@@ -88,3 +91,36 @@ def test_the_shock_volume_refuses_walls():
     assert isinstance(prob.walls, Walls)
     with pytest.raises(ValueError, match="not supported with solid walls"):
         solver_nd.run(prob, 0.01, shock_volume=3.0)
+
+
+def test_the_shock_volume_leaves_material_interfaces_alone():
+    """A kernel sum across a material interface would mix the two densities (water 1000
+    and air 50), so a particle with a pair of the other material is never projected. The
+    water-air strip (problems_nd.two_material_strip) made periodic, with a second jump
+    inside the water (1e9 against 1e8 at x = 0.3), one step with a ratio of 3: particles
+    at the interfaces are across a pressure jump (1e9 or 1e8 against 1e5) and are left
+    alone; particles at the jump inside the water are projected."""
+    import dataclasses
+
+    strip = problems_nd.two_material_strip(20, rows=4)
+    s = strip.state
+    x = np.asarray(s.x)
+    water = x[:, 0] < strip.meta["x0"]
+    P = np.where(water & (x[:, 0] > 0.3), 1e8, np.asarray(s.P))
+    rho = np.asarray(s.rho)
+    st = problems_nd.make_state(x, rho, np.zeros_like(x), P, float(s.volume[0]), "float64")
+    box = (1.0, float(strip.box[1]))
+    prob = dataclasses.replace(strip, state=st, box=box, walls=None)
+    a = solver_nd.run(prob, 2e-6, shock_volume=3.0)
+    b = solver_nd.run(prob, 2e-6)
+    assert a.steps == b.steps == 1
+    p = all_pairs(st.x, search_radius(st.volume, 2, None, box=box) * STEP_SLACK, box)
+    j, mask = np.asarray(p.j), np.asarray(p.mask)
+    across = np.any(mask & (water[j] != water[:, None]), axis=1)
+    at_jump = np.asarray(sweep.jump(p, b.state.P, 3.0))  # the pressures the step selects by
+    changed = np.asarray(a.state.V) != np.asarray(b.state.V)
+    assert np.any(at_jump & across)  # without the guard these would be projected
+    assert not np.any(changed & across)
+    assert np.any(changed) and np.all(water[changed]) and np.all(at_jump[changed])
+    for f in ("x", "u"):  # the projection changes V and P only
+        np.testing.assert_array_equal(np.asarray(getattr(a.state, f)), np.asarray(getattr(b.state, f)))
