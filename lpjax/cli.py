@@ -5,7 +5,7 @@
     lpjax run CONFIG.yaml [key=value ...] [--output-dir DIR] [--t-end T]
                           [--restart SNAP.h5] [--no-progress]
     lpjax run --restart SNAP.h5 [key=value ...]     # the case stored in the snapshot
-    lpjax verify NAME [--output-dir DIR] [--quick]
+    lpjax verify NAME [--output-dir DIR] [--quick] [--shock-volume RATIO]
     lpjax calibrate CONFIG.yaml --data MEASUREMENTS.csv [--params gruneisen,c0]
                     [--start NAME=V,...] [--bounds NAME=LO:HI,...] [--holdout 0,3]
                     [--iterations N] [--method gauss-newton|adam] [key=value ...]
@@ -60,6 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--output-dir", metavar="DIR", default="runs/verify",
                    help="where its outputs go (default: runs/verify)")
     p.add_argument("--quick", action="store_true", help="a smaller, faster version")
+    p.add_argument("--shock-volume", type=float, metavar="RATIO",
+                   help="2D/3D cases (noh, sedov, sedov-3d, sod-2d, yee, gresho): project the volume "
+                        "onto the particle configuration at pairs across a pressure ratio above RATIO "
+                        "(opt-in, lpjax.shock_volume; 3 is the value measured)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("calibrate", help="fit coefficients to measured splash velocities",
@@ -177,7 +181,8 @@ def _cmd_verify(args) -> int:
     if args.name not in names:
         raise ValueError(f"unknown verification case {args.name!r}; valid: "
                          f"{', '.join(names) or '(none)'}")
-    out = verify.run_case(args.name, output_dir=args.output_dir, quick=args.quick)
+    options = {} if args.shock_volume is None else {"shock_volume": args.shock_volume}
+    out = verify.run_case(args.name, output_dir=args.output_dir, quick=args.quick, options=options)
     if isinstance(out, dict) and out.get("passed") is False:
         return 1
     return 0

@@ -372,20 +372,30 @@ QUICK = {"smooth-wave": dict(ns=(32, 64, 128, 256, 512)), "sod": dict(ns=(100, 2
          "toro-strong": dict(ns=(100, 200, 400)), "two-material": dict(ns=(100, 200, 400))}
 
 
-def run_case(name: str, output_dir="runs/verify", quick: bool = False) -> dict:
-    """Run a case, write ``<output_dir>/<name>.png`` and ``.json``, print the JSON last."""
+def run_case(name: str, output_dir="runs/verify", quick: bool = False, options: dict | None = None) -> dict:
+    """Run a case, write ``<output_dir>/<name>.png`` and ``.json``, print the JSON last.
+
+    ``options``: keyword arguments of :func:`lpjax.solver_nd.run` (such as
+    ``shock_volume``) for the 2D/3D cases that pass them on (``SOLVER_OPTION_CASES``);
+    the result records them under ``solver_options``."""
     if name not in CASES:
         raise ValueError(f"unknown verification case {name!r}; valid: {', '.join(CASES)}")
+    options = dict(options or {})
+    if options and name not in SOLVER_OPTION_CASES:
+        raise ValueError(f"verification case {name!r} takes no solver options (given: {', '.join(options)}); "
+                         f"the cases that do: {', '.join(SOLVER_OPTION_CASES)}")
     precision.set_precision("float64")
     os.makedirs(output_dir, exist_ok=True)
     kw = dict(QUICK[name]) if quick else {}
-    res = CASES[name](out=os.path.join(output_dir, f"{name}.png"), **kw)
+    res = CASES[name](out=os.path.join(output_dir, f"{name}.png"), **kw, **options)
+    if options and isinstance(res, dict):
+        res["solver_options"] = options
     Path(output_dir, f"{name}.json").write_text(json.dumps(res, indent=1))
     print(json.dumps(res))
     return res
 
 
-from .verify_nd import CASES_ND, QUICK_ND  # noqa: E402  (2D/3D cases, same form)
+from .verify_nd import CASES_ND, QUICK_ND, SOLVER_OPTION_CASES  # noqa: E402  (2D/3D cases, same form)
 
 CASES.update(CASES_ND)
 QUICK.update(QUICK_ND)

@@ -370,3 +370,5 @@ CASES_ND = {"gresho": gresho, "disorder": disorder, "yee": yee, "sod-2d": sod_2d
             "sedov-3d": lambda n=25, out=None, **kw: sedov(n=n, dim=3, out=out, **kw)}
 QUICK_ND = {"gresho": dict(ns=(32, 64)), "disorder": dict(ns=(16, 32, 64)), "yee": dict(ns=(32, 64)), "sod-2d": dict(n=50), "sedov": dict(n=41), "noh": dict(n=24),
             "vacuum-disk": dict(ns=(12, 24)), "vacuum-ball": dict(ns=(8, 12)), "sedov-3d": dict(n=21)}
+# the cases that pass keyword arguments on to solver_nd.run (lpjax verify NAME --shock-volume R)
+SOLVER_OPTION_CASES = ("gresho", "yee", "sod-2d", "sedov", "sedov-3d", "noh")

@@ -180,9 +180,33 @@ def test_verify_calls_run_case(tmp_path, capsys, monkeypatch):
         pytest.skip("lpjax.verify not available")
     calls = []
     monkeypatch.setattr(verify, "CASES", {"fake": None})
-    monkeypatch.setattr(verify, "run_case", lambda name, output_dir, quick: calls.append(
-        (name, output_dir, quick)) or {"passed": True})
+    monkeypatch.setattr(verify, "run_case", lambda name, output_dir, quick, options: calls.append(
+        (name, output_dir, quick, options)) or {"passed": True})
     assert run_cli(capsys, "verify", "fake", "--output-dir", tmp_path, "--quick")[0] == 0
-    assert calls == [("fake", str(tmp_path), True)]
-    monkeypatch.setattr(verify, "run_case", lambda name, output_dir, quick: {"passed": False})
+    assert run_cli(capsys, "verify", "fake", "--shock-volume", "3")[0] == 0
+    assert calls == [("fake", str(tmp_path), True, {}), ("fake", "runs/verify", False, {"shock_volume": 3.0})]
+    monkeypatch.setattr(verify, "run_case", lambda name, output_dir, quick, options: {"passed": False})
     assert run_cli(capsys, "verify", "fake")[0] == 1
+
+
+def test_verify_passes_solver_options_to_the_2d_cases_only(tmp_path, capsys, monkeypatch):
+    """--shock-volume reaches the 2D/3D case's solver_nd.run options and is recorded in its
+    JSON; a case that runs no 2D/3D solver refuses it before running, naming the cases that
+    take it; a ratio that is not one is refused by the solver's check."""
+    from lpjax import verify
+
+    calls = []
+
+    def fake_noh(out=None, **kw):
+        calls.append(kw)
+        return {"case": "noh", "passed": True}
+
+    monkeypatch.setitem(verify.CASES, "noh", fake_noh)
+    assert run_cli(capsys, "verify", "noh", "--quick", "--shock-volume", "3", "--output-dir", tmp_path)[0] == 0
+    assert calls == [dict(n=24, shock_volume=3.0)]
+    import json
+    assert json.loads((tmp_path / "noh.json").read_text())["solver_options"] == {"shock_volume": 3.0}
+    rc, _, err = run_cli(capsys, "verify", "sod", "--shock-volume", "3", "--output-dir", tmp_path)
+    assert rc == 2 and "'sod' takes no solver options" in err and "noh" in err
+    rc, _, err = run_cli(capsys, "verify", "sod-2d", "--quick", "--shock-volume", "1", "--output-dir", tmp_path)
+    assert rc == 2 and "shock_volume must be None (off) or a finite pressure ratio > 1" in err
