@@ -6,6 +6,7 @@
                           [--restart SNAP.h5] [--no-progress]
     lpjax run --restart SNAP.h5 [key=value ...]     # the case stored in the snapshot
     lpjax verify NAME [--output-dir DIR] [--quick] [--shock-volume RATIO]
+                      [--pair-radius min|max]
     lpjax calibrate CONFIG.yaml --data MEASUREMENTS.csv [--params gruneisen,c0]
                     [--start NAME=V,...] [--bounds NAME=LO:HI,...] [--holdout 0,3]
                     [--iterations N] [--method gauss-newton|adam] [key=value ...]
@@ -64,6 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="2D/3D cases (noh, sedov, sedov-3d, sod-2d, yee, gresho): project the volume "
                         "onto the particle configuration at pairs across a pressure ratio above RATIO "
                         "(opt-in, lpjax.shock_volume; 3 is the value measured)")
+    p.add_argument("--pair-radius", choices=("min", "max"),
+                   help="2D/3D cases as --shock-volume: a pair within the smaller (min, the default) or "
+                        "the larger (max, opt-in) of the two particles' search radii (lpjax.pairs.pair_radius)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("calibrate", help="fit coefficients to measured splash velocities",
@@ -181,7 +185,8 @@ def _cmd_verify(args) -> int:
     if args.name not in names:
         raise ValueError(f"unknown verification case {args.name!r}; valid: "
                          f"{', '.join(names) or '(none)'}")
-    options = {} if args.shock_volume is None else {"shock_volume": args.shock_volume}
+    options = {k: v for k, v in (("shock_volume", args.shock_volume), ("pair_radius", args.pair_radius))
+               if v is not None}
     out = verify.run_case(args.name, output_dir=args.output_dir, quick=args.quick, options=options)
     if isinstance(out, dict) and out.get("passed") is False:
         return 1

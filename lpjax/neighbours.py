@@ -19,7 +19,8 @@ positions) and updated inside; every update carries overflow flags. The rules lp
   "wide" (:func:`allocate`'s ``wide``): the cell list covers the cutoff ``c`` of the others,
   and a wide particle also takes every other wide particle as a candidate beyond ``c``
   (:func:`candidates`). Since a pair needs |d| < min(r_i, r_j), a pair beyond ``c`` joins
-  two wide particles, so the two parts together are complete and do not overlap.
+  two wide particles, so the two parts together are complete and do not overlap. (Pairs
+  within max(r_i, r_j), an option of the solver, are not: it allocates no wide particles.)
 """
 from __future__ import annotations
 

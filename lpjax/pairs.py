@@ -7,6 +7,12 @@ a pair of i exactly when i is a pair of j, which is what makes pairwise fluxes t
 local particle density around it, even where the neighbour list's cutoff (the largest
 radius, for instance at the centre of a blast) is many local spacings wide.
 
+The larger radius, R_ij = max(r_i, r_j), is an option (``rule="max"``, opt-in through
+``solver_nd.run(pair_radius="max")``): behind a shock the compressed particles' radii
+shrink below the spacing of the cold gas ahead, and with the smaller radius they lose
+every pair ahead of them; the empty sectors then get vacuum ghosts inside the gas
+(docs/verification.md, "The pair radius at a shock").
+
 Candidates come from a jax-md list (:mod:`lpjax.neighbours`) of capacity M; pairs are
 compacted into K <= M slots per particle by a prefix sum (no sorting). A particle with
 more than K pairs is counted in ``overflow``; the solver raises, reallocates with a larger
@@ -28,6 +34,26 @@ STEP_SLACK = 1.1  # a step's pair set is found within 1.1 R_ij, then reweighted 
 # Search radius in local spacings (Vol^(1/d)): about 20 pairs in 2D, 33 in 3D on a lattice.
 KAPPA = {2: 2.5, 3: 2.0}
 KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few pairs for a linear fit
+
+
+PAIR_RADII = ("min", "max")  # R_ij: the smaller (the default) or the larger of r_i, r_j
+
+
+def pair_radius(ri, rj, rule: str = "min"):
+    """R_ij of radii ``ri``, ``rj`` (broadcast): min(r_i, r_j) (``rule`` "min", the
+    default) or max(r_i, r_j) ("max"); symmetric either way."""
+    if rule == "min":
+        return jnp.minimum(ri, rj)
+    if rule == "max":
+        return jnp.maximum(ri, rj)
+    raise ValueError(f"pair_radius must be one of {', '.join(PAIR_RADII)}; got {rule!r}")
+
+
+def check_pair_radius(rule) -> str:
+    """The pair radius rule (:func:`pair_radius`), checked."""
+    if not isinstance(rule, str) or rule not in PAIR_RADII:
+        raise ValueError(f"pair_radius must be one of {', '.join(PAIR_RADII)}; got {rule!r}")
+    return rule
 
 
 class Pairs(NamedTuple):
@@ -88,9 +114,10 @@ def offsets(x, i_rows, j, box=None):
     return d if box is None else minimum_image(d, box)
 
 
-def compact(x, radius, cand, K: int, box=None) -> Pairs:
-    """Pairs within R_ij = min(r_i, r_j) among the candidates ``cand``: an (N, M) index
-    array (padding N) or :class:`lpjax.neighbours.Candidates` (cell list and wide part)."""
+def compact(x, radius, cand, K: int, box=None, rule: str = "min") -> Pairs:
+    """Pairs within R_ij = min(r_i, r_j) (``rule`` "max": max(r_i, r_j), :func:`pair_radius`)
+    among the candidates ``cand``: an (N, M) index array (padding N) or
+    :class:`lpjax.neighbours.Candidates` (cell list and wide part)."""
     band = None
     if isinstance(cand, Candidates):
         cand, narrow, band = cand
@@ -100,7 +127,7 @@ def compact(x, radius, cand, K: int, box=None) -> Pairs:
     rows = jnp.arange(N)[:, None]
     d = offsets(x, rows, jj, box)
     dist2 = jnp.sum(d * d, axis=-1)
-    R = jnp.minimum(radius[:, None], radius[jj])
+    R = pair_radius(radius[:, None], radius[jj], rule)
     keep = valid & (dist2 < R * R) & (jj != rows)
     if band is not None:  # the cell list below the band, the wide part from it on
         below = dist2 < jnp.asarray(band, dist2.dtype) ** 2
@@ -112,7 +139,7 @@ def compact(x, radius, cand, K: int, box=None) -> Pairs:
     rr = jnp.broadcast_to(rows, (N, M))
     j_c = jnp.zeros((N, K + 1), cand.dtype).at[rr, slot].set(jj)[:, :K]
     m_c = jnp.zeros((N, K + 1), bool).at[rr, slot].set(keep)[:, :K]
-    return refresh(Pairs(j_c, m_c, None, None, count), x, radius, box)  # offsets and weights
+    return refresh(Pairs(j_c, m_c, None, None, count), x, radius, box, rule)  # offsets and weights
 
 
 def prefix_count(keep):
@@ -128,9 +155,9 @@ def prefix_count(keep):
     return running.T
 
 
-def refresh(p: Pairs, x, radius, box=None) -> Pairs:
+def refresh(p: Pairs, x, radius, box=None, rule: str = "min") -> Pairs:
     """The same pairs at new positions and radii: offsets and weights recomputed, a pair
-    now beyond R_ij = min(r_i, r_j) keeping its slot with weight 0. The step finds its
+    now beyond R_ij (:func:`pair_radius` of ``rule``) keeping its slot with weight 0. The step finds its
     pairs once (:func:`compact` within STEP_SLACK R_ij) and every sweep refreshes them at
     its mid-sweep positions; a pair that comes within R_ij during a step from beyond
     STEP_SLACK R_ij is missed, with a Wendland weight below 5 (1 - 1/1.1)^4 = 3e-4.
@@ -138,13 +165,13 @@ def refresh(p: Pairs, x, radius, box=None) -> Pairs:
     N = x.shape[0]
     rows = jnp.arange(N)[:, None]
     d = jnp.where(p.mask[..., None], offsets(x, rows, p.j, box), 0.0)
-    R = jnp.minimum(radius[:, None], radius[p.j])
+    R = pair_radius(radius[:, None], radius[p.j], rule)
     dist = safe_sqrt(jnp.sum(d * d, axis=-1))
     return p._replace(d=d, w=jnp.where(p.mask, wendland(dist / R), 0.0))
 
 
-def all_pairs(x, radius, box=None) -> Pairs:
+def all_pairs(x, radius, box=None, rule: str = "min") -> Pairs:
     """The exact O(N^2) twin of :func:`compact`, for tests: every particle a candidate."""
     N = x.shape[0]
     cand = jnp.broadcast_to(jnp.arange(N)[None, :], (N, N))
-    return compact(x, radius, cand, N, box)
+    return compact(x, radius, cand, N, box, rule)

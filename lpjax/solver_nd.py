@@ -29,7 +29,7 @@ import numpy as np
 from . import compiler, neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, compact, search_radius, step_reach
+from .pairs import STEP_SLACK, check_kappa, check_pair_radius, compact, search_radius, step_reach
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
@@ -170,19 +170,25 @@ class ResultND:
 WIDE_RATIO = 2.0  # radii above this times the 90th percentile make their particles "wide"
 
 
-def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Headroom(), kappa=None):
+def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Headroom(), kappa=None,
+              pair_radius="min"):
     """A neighbour set and pair capacity K for ``state``, with the head room ``headroom``.
 
     The cutoff covers STEP_SLACK r_i of every particle but the wide ones (lpjax.neighbours):
     those whose radius is above WIDE_RATIO times the 90th percentile, or above what a
     periodic box of three cells allows. Their number is rounded up to a power of two (the
     shapes, and so the compiled chunk, survive small changes).
+
+    With ``pair_radius`` "max" no particle may be wide: a wide particle's row holds only
+    the other wide particles beyond the cutoff, which is complete only for pairs within
+    min(r_i, r_j). The cutoff then covers every radius, and a periodic box too small for
+    it raises.
     """
     r = np.asarray(search_radius(state.volume, state.dim, kappa, box=box))
     reach = headroom.margin * STEP_SLACK * r
     q = float(np.quantile(r, 0.9))
     cutoff = float(reach.max())
-    if r.max() > WIDE_RATIO * q:
+    if r.max() > WIDE_RATIO * q and pair_radius == "min":
         cutoff = headroom.margin * STEP_SLACK * WIDE_RATIO * q
     if box is not None:  # a periodic cell list needs three cells of cutoff (1 + skin) per side
         room = float(np.min(box)) / 3.0 * (1.0 - 1e-9)
@@ -191,29 +197,39 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
     # taken from, so that particles at the largest radius are not wide by a rounding error
     # (which once made every particle of a uniform lattice wide: B = N extra candidates).
     wide = np.flatnonzero(reach > cutoff)
+    if pair_radius != "min":  # no wide particles: the cutoff must cover every reach (less its head room)
+        over = np.flatnonzero(STEP_SLACK * r > cutoff)
+        if over.size:
+            i = int(over[np.argmax(r[over])])
+            raise ValueError(f"pair_radius={pair_radius!r} needs the cell list to cover every particle's radius, "
+                             f"and {over.size} particles reach beyond what the periodic box allows (a third of "
+                             f"its side, less the skin): particle {i} has radius {float(r[i]):.4g} in a box of "
+                             f"{min(box):.4g}. Use pair_radius='min' (the default) or a larger box")
+        wide = over
     B = 0 if wide.size == 0 else 1 << int(math.ceil(math.log2(max(wide.size, 8))))
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
                                wide=wide, wide_capacity=B, capacity_multiplier=headroom.capacity,
                                margin=headroom.box_margin)
     if K is None:
-        cnt = int(_most_pairs(state.x, jnp.asarray(r * STEP_SLACK, state.x.dtype), neighbours.candidates(nset), box))
+        cnt = int(_most_pairs(state.x, jnp.asarray(r * STEP_SLACK, state.x.dtype), neighbours.candidates(nset), box,
+                              pair_radius))
         K = max(8, int(math.ceil(1.3 * cnt)) + 2)
     return nset, K
 
 
-@functools.partial(jax.jit, static_argnums=3)
-def _most_pairs(x, radius, cand, box):
+@functools.partial(jax.jit, static_argnums=(3, 4))
+def _most_pairs(x, radius, cand, box, pair_radius="min"):
     """The largest pair count among all of ``cand``'s candidates (:func:`compact` with K = M),
     as one compiled program: dispatched eagerly, its operations were each compiled on their
     own at every allocation with new shapes (more than 10 s of a small 2D run's compile
     time on this machine)."""
-    return jnp.max(compact(x, radius, cand, cand.idx.shape[1], box).count)
+    return jnp.max(compact(x, radius, cand, cand.idx.shape[1], box, pair_radius).count)
 
 
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO,
-              shock_volume=None):
+              shock_volume=None, pair_radius="min"):
     @compiler.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
@@ -224,14 +240,14 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
 
             def advance(_):
                 cand = neighbours.candidates(nset)
-                base = sweep.step_pairs(state, cand, K, box, kappa)  # found once: the CFL step and the sweeps
+                base = sweep.step_pairs(state, cand, K, box, kappa, pair_radius)  # found once: the CFL step and the sweeps
                 ratio = sweep.dt_ratios(state, eos, base, box, kappa)
                 dt = jnp.maximum(jnp.minimum(cfl * jnp.min(ratio), t_stop - t), 0.0)
                 new, info = sweep.step(state, eos, cand, dt, par, order=order, limiter=limiter, K=K,
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
                                        kappa=kappa, dissipation=dissipation, jump_ratio=jump_ratio,
-                                       shock_volume=shock_volume)
+                                       shock_volume=shock_volume, pair_radius=pair_radius)
                 dt_ok = jnp.isfinite(dt)  # else every particle moved by NaN: name the one whose ratio is NaN
                 info = info._replace(
                     first_bad=jnp.where(dt_ok, info.first_bad, jnp.argmax(~jnp.isfinite(ratio)).astype(jnp.int32)),
@@ -290,7 +306,8 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         chunk: int = 64, max_steps: int = 10_000_000, output_times=(), on_output=None,
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
         volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
-        jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None) -> ResultND:
+        jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None,
+        pair_radius: str = "min") -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -321,6 +338,12 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     :mod:`lpjax.adjoint`): Noh's post-shock density comes to within 5% of 16, and a Sedov
     blast keeps most of its energy inside the shock, but 2D Sod's error grows by 8 to
     18% (docs/verification.md, "The volume at a shock"). Not with solid walls.
+    ``pair_radius``: R_ij of the pairs, |d_ij| < R_ij: "min" (the default) or "max" of
+    r_i, r_j (:func:`lpjax.pairs.pair_radius`). An option under study, for the forward run
+    only: behind a shock the compressed particles keep their pairs with the cold gas
+    ahead, which the smaller radius drops (docs/verification.md, "The pair radius at a
+    shock"). It needs a cell list that covers every radius (no wide particles): in a
+    periodic box where one particle outgrows a third of the box it raises.
     """
     sweep.check_dissipation(dissipation)
     shock_volume = sweep.check_shock_volume(shock_volume)
@@ -333,13 +356,14 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             raise ValueError(f"{name} must be a non-negative number of iterations; got {v!r}")
     check_numerics(t_end, order, None, cfl)
     kappa = check_kappa(kappa)
+    pair_radius = check_pair_radius(pair_radius)
     state, eos = problem.state, problem.eos
     box = None if problem.box is None else tuple(float(b) for b in np.broadcast_to(problem.box, (state.dim,)))
     lim = normalize_limiter(limiter)
     gravity = _gravity(problem.gravity, state.dim)
     dtype = state.x.dtype
     room = Headroom()
-    nset, K = _allocate(state, box, headroom=room, kappa=kappa)
+    nset, K = _allocate(state, box, headroom=room, kappa=kappa, pair_radius=pair_radius)
     stops = sorted({float(s) for s in output_times if 0 < s < t_end} | {float(t_end)})
     pulse_args, energy_in = (), 0.0
     if problem.pulse is not None:
@@ -362,7 +386,8 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             ts = jnp.asarray(t_stop, dtype)
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
-                               gravity, int(volume_closure), kappa, dissipation, jump_ratio, shock_volume)
+                               gravity, int(volume_closure), kappa, dissipation, jump_ratio, shock_volume,
+                               pair_radius)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein, why) = out
                 energy_in += float(ein)
@@ -384,7 +409,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
                 if status == 3:  # a buffer or the box was outgrown: reallocate, go on
                     need = int(pm)  # includes the discarded step's pair count
                     room = room.grown(int(why), state.dim, since)
-                    nset, K = _allocate(state, box, headroom=room, kappa=kappa)
+                    nset, K = _allocate(state, box, headroom=room, kappa=kappa, pair_radius=pair_radius)
                     since = 0
                     K = max(K, diag["K"], int(math.ceil(1.3 * need)) + 2 if need > diag["K"] else 0)
                     diag["reallocations"] += 1

@@ -274,7 +274,7 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
-          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO):
+          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str = "min"):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
     ``jump_ratio``: the pressure ratio across a pair above which the closure leaves a
@@ -285,14 +285,16 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     ``step_pairs``: the step's pair set (:func:`lpjax.pairs.refresh`); else found here.
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images.
     ``kappa``: search radius in local spacings (:func:`lpjax.pairs.search_radius`; None:
-    the default ``KAPPA`` of the dimension)."""
+    the default ``KAPPA`` of the dimension). ``pair_radius``: R_ij of the pairs, "min" or
+    "max" of r_i, r_j (:func:`lpjax.pairs.pair_radius`)."""
     N, dim = state.x.shape
     ua = component(state.u, axis)
     xa = component(state.x, axis)
     x_mid = with_component(state.x, axis, xa + 0.5 * dt * ua)
     vol = state.volume
     radius = search_radius(vol, dim, kappa, box=box)
-    pairs = compact(x_mid, radius, cand, K, box) if step_pairs is None else refresh(step_pairs, x_mid, radius, box)
+    pairs = (compact(x_mid, radius, cand, K, box, pair_radius) if step_pairs is None
+             else refresh(step_pairs, x_mid, radius, box, pair_radius))
     geo = build(pairs, vol, radius, surfaces, x_mid, walls)
     # Volumes at mid-sweep, consistent with the mid-sweep positions: the pair areas close
     # (sum_j A_ij = 0) to second order only when Vol matches the particle configuration.
@@ -417,12 +419,13 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
          kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
-         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None):
+         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str = "min"):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
     :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
-    ``dissipation``: "axis" or "normal", and ``jump_ratio``, as in :func:`sweep`.
+    ``dissipation``: "axis" or "normal", ``jump_ratio`` and ``pair_radius``, as in
+    :func:`sweep`.
     ``shock_volume``: None (the default), or a pressure ratio: the step ends by projecting
     V onto the configuration at the particles with a pair across a larger pressure ratio
     (:func:`jump`; :mod:`lpjax.shock_volume`; opt-in).
@@ -443,7 +446,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
         state = kick(state, gravity, 0.5 * dt)
 
     if base is None:
-        base = step_pairs(state, cand, K, box, kappa)
+        base = step_pairs(state, cand, K, box, kappa, pair_radius)
     given = ~_finite(state)  # a non-finite input (only a caller's state can be) is where it began
     carry = (state, jnp.full(state.n, order, jnp.int32), jnp.zeros(state.n, bool), jnp.zeros(state.n, bool),
              jnp.zeros((), jnp.int32), jnp.where(jnp.any(given), jnp.argmax(given), -1).astype(jnp.int32),
@@ -455,7 +458,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                         step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa,
-                        dissipation=dissipation, jump_ratio=jump_ratio)
+                        dissipation=dissipation, jump_ratio=jump_ratio, pair_radius=pair_radius)
         earlier = first >= 0  # an earlier sweep's particle went bad first
         return (new, jnp.minimum(lvl, si.level), ill | si.ill, surf | si.surface,
                 jnp.maximum(cnt, si.pair_count.astype(jnp.int32)), jnp.where(earlier, first, si.first_bad),
@@ -482,11 +485,14 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
     return new, info
 
 
-def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = None) -> Pairs:
-    """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j), among
-    the candidates (:func:`lpjax.pairs.compact`), at the positions the step starts from.
-    Every sweep of the step refreshes it (:func:`lpjax.pairs.refresh`)."""
-    return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box)
+def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = None,
+               pair_radius: str = "min") -> Pairs:
+    """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j) (or
+    max: ``pair_radius``), among the candidates (:func:`lpjax.pairs.compact`), at the
+    positions the step starts from. Every sweep of the step refreshes it
+    (:func:`lpjax.pairs.refresh`)."""
+    return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box,
+                   pair_radius)
 
 
 def dt_ratios(state: Particles, eos, pairs: Pairs, box=None, kappa: float | None = None):

@@ -184,7 +184,11 @@ def test_verify_calls_run_case(tmp_path, capsys, monkeypatch):
         (name, output_dir, quick, options)) or {"passed": True})
     assert run_cli(capsys, "verify", "fake", "--output-dir", tmp_path, "--quick")[0] == 0
     assert run_cli(capsys, "verify", "fake", "--shock-volume", "3")[0] == 0
-    assert calls == [("fake", str(tmp_path), True, {}), ("fake", "runs/verify", False, {"shock_volume": 3.0})]
+    assert run_cli(capsys, "verify", "fake", "--pair-radius", "max")[0] == 0
+    assert calls == [("fake", str(tmp_path), True, {}), ("fake", "runs/verify", False, {"shock_volume": 3.0}),
+                     ("fake", "runs/verify", False, {"pair_radius": "max"})]
+    with pytest.raises(SystemExit):  # argparse: not one of the choices
+        run_cli(capsys, "verify", "fake", "--pair-radius", "mean")
     monkeypatch.setattr(verify, "run_case", lambda name, output_dir, quick, options: {"passed": False})
     assert run_cli(capsys, "verify", "fake")[0] == 1
 

@@ -1,0 +1,87 @@
+"""The pair radius R_ij: min(r_i, r_j) (the default) against max(r_i, r_j) (opt-in,
+``solver_nd.run(pair_radius="max")``; docs/verification.md, "The pair radius at a shock").
+
+    python experiments/pair_radius.py            # Noh 24, Sod 2D 50, the stream collision, Yee 32/64,
+                                                 # Sedov 41 (periodic, and in free space)
+    python experiments/pair_radius.py --full     # also Noh 40 and Sod 2D 100
+
+Runs each case with both rules one after the other, prints each row and writes
+experiments/results/pair_radius.json (pair_radius_full.json with --full). A run that
+stops or is refused records the message.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+import lpjax
+from lpjax import problems_nd, solver_nd, verify_nd
+
+OUT = Path(__file__).parent / "results"
+KEYS = ("post_shock_density", "centre_density", "x", "diagonal", "l1_density", "l1_velocity", "order_density",
+        "order_velocity", "rel_error", "rel_error_half_height", "energy_share_beyond", "volume_over_box",
+        "front_rel_min_median_max", "thrown_ahead", "energy_rel_drift", "steps", "K", "wall_s")
+STAR = 1.5759  # the exact star density of problems_nd.stream_collision (tests/test_sweep.py)
+
+
+def collision(pair_radius, n=20, rows=16, t_end=0.15):
+    """Two streams colliding in a periodic strip (16 rows: with 8, as in tests/test_sweep.py,
+    the strip is under three cells of the larger radius high): the star density (median over
+    |x - 1| < 0.15) against the exact 1.5759, and the particles' volumes over the box's."""
+    prob = problems_nd.stream_collision(n, rows=rows)
+    res = solver_nd.run(prob, t_end, pair_radius=pair_radius)
+    x = np.asarray(res.state.x[:, 0])
+    star = float(np.median(np.asarray(res.state.rho)[np.abs(x - 1.0) < 0.15]))
+    return {"star_density": star, "exact": STAR, "rel_error": star / STAR - 1,
+            "volume_over_box": float(jnp.sum(res.state.volume)) / (2.0 * rows / n), "steps": res.steps,
+            "energy_rel_drift": res.conservation["energy_rel_drift"], "wall_s": res.wall_time}
+
+
+def sedov_free(pair_radius, n=41, t_end=0.5):
+    """Sedov's blast of :func:`lpjax.verify_nd.sedov` with the periodic box taken away: the
+    same lattice in free space, a free surface outside (cold gas, P0 = 1e-6, at rest: it
+    has not moved by t = 0.5). The larger radius refuses the periodic blast (its centre
+    outgrows a third of the box), not this one. Volumes over the lattice's box."""
+    per = problems_nd.sedov(n)
+    prob = solver_nd.ProblemND(per.state, per.eos, None, "sedov-free", surfaces=True, meta=per.meta)
+    res = solver_nd.run(prob, t_end, pair_radius=pair_radius)
+    m = verify_nd.sedov_measures(res.state, t_end, 2, spacing=2 * 1.2 / n, box_volume=float(np.prod(per.box)))
+    return {**m, "steps": res.steps, "energy_rel_drift": res.conservation["energy_rel_drift"],
+            "wall_s": res.wall_time, "K": res.diagnostics["K"]}
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rules", nargs="*", default=["min", "max"])
+    ap.add_argument("--full", action="store_true")
+    args = ap.parse_args()
+    lpjax.set_precision("float64")
+    cases = [("noh", {"n": 24}), ("sod_2d", {"n": 50}), ("collision", {}), ("yee", {"ns": (32, 64)}),
+             ("sedov", {"n": 41}), ("sedov_free", {"n": 41})]
+    if args.full:
+        cases += [("noh", {"n": 40}), ("sod_2d", {"n": 100})]
+    rows = []
+    for case, kw in cases:
+        for rule in args.rules:
+            t0 = time.perf_counter()
+            fn = {"collision": collision, "sedov_free": sedov_free}.get(case) or getattr(verify_nd, case)
+            try:
+                res = fn(**kw, pair_radius=rule)
+                row = {k: res[k] for k in KEYS if k in res} | ({"star_density": res["star_density"]}
+                                                               if case == "collision" else {})
+            except (lpjax.errors.LPError, ValueError) as e:  # a run that stops or is refused says why
+                row = {"stopped": str(e)}
+            rows.append({"case": case, **kw, "pair_radius": rule, **row, "total_s": time.perf_counter() - t0})
+            print(json.dumps(rows[-1], default=float), flush=True)
+    OUT.mkdir(exist_ok=True)
+    name = "pair_radius_full.json" if args.full else "pair_radius.json"
+    (OUT / name).write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1, default=float))
+
+
+if __name__ == "__main__":
+    main()
