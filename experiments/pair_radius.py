@@ -1,12 +1,14 @@
-"""The pair radius R_ij: min(r_i, r_j) (the default) against max(r_i, r_j) (opt-in,
-``solver_nd.run(pair_radius="max")``; docs/verification.md, "The pair radius at a shock").
+"""The pair radius R_ij: min(r_i, r_j) (the default) against max(r_i, r_j) and the larger
+capped at c times the smaller (opt-in, ``solver_nd.run(pair_radius="max" or c)``;
+docs/verification.md, "The pair radius at a shock").
 
     python experiments/pair_radius.py            # Noh 24, Sod 2D 50, the stream collision, Yee 32/64,
                                                  # Sedov 41 (periodic, and in free space)
     python experiments/pair_radius.py --full     # also Noh 40 and Sod 2D 100
+    python experiments/pair_radius.py --rules 2 3 --out pair_radius_caps.json   # caps 2 and 3
 
 Runs each case with both rules one after the other, prints each row and writes
-experiments/results/pair_radius.json (pair_radius_full.json with --full). A run that
+experiments/results/pair_radius.json (pair_radius_full.json with --full; --out names another). A run that
 stops or is refused records the message.
 """
 from __future__ import annotations
@@ -25,7 +27,7 @@ from lpjax import problems_nd, solver_nd, verify_nd
 OUT = Path(__file__).parent / "results"
 KEYS = ("post_shock_density", "centre_density", "x", "diagonal", "l1_density", "l1_velocity", "order_density",
         "order_velocity", "rel_error", "rel_error_half_height", "energy_share_beyond", "volume_over_box",
-        "front_rel_min_median_max", "thrown_ahead", "energy_rel_drift", "steps", "K", "wall_s")
+        "front_rel_min_median_max", "thrown_ahead", "energy_rel_drift", "steps", "K", "max_wide", "wall_s")
 STAR = 1.5759  # the exact star density of problems_nd.stream_collision (tests/test_sweep.py)
 
 
@@ -52,14 +54,16 @@ def sedov_free(pair_radius, n=41, t_end=0.5):
     res = solver_nd.run(prob, t_end, pair_radius=pair_radius)
     m = verify_nd.sedov_measures(res.state, t_end, 2, spacing=2 * 1.2 / n, box_volume=float(np.prod(per.box)))
     return {**m, "steps": res.steps, "energy_rel_drift": res.conservation["energy_rel_drift"],
-            "wall_s": res.wall_time, "K": res.diagnostics["K"]}
+            "wall_s": res.wall_time, "K": res.diagnostics["K"], "max_wide": res.diagnostics["max_wide"]}
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rules", nargs="*", default=["min", "max"])
     ap.add_argument("--full", action="store_true")
+    ap.add_argument("--out", help="the JSON's name in experiments/results")
     args = ap.parse_args()
+    rules = [r if r in ("min", "max") else float(r) for r in args.rules]
     lpjax.set_precision("float64")
     cases = [("noh", {"n": 24}), ("sod_2d", {"n": 50}), ("collision", {}), ("yee", {"ns": (32, 64)}),
              ("sedov", {"n": 41}), ("sedov_free", {"n": 41})]
@@ -67,7 +71,7 @@ def main():
         cases += [("noh", {"n": 40}), ("sod_2d", {"n": 100})]
     rows = []
     for case, kw in cases:
-        for rule in args.rules:
+        for rule in rules:
             t0 = time.perf_counter()
             fn = {"collision": collision, "sedov_free": sedov_free}.get(case) or getattr(verify_nd, case)
             try:
@@ -79,7 +83,7 @@ def main():
             rows.append({"case": case, **kw, "pair_radius": rule, **row, "total_s": time.perf_counter() - t0})
             print(json.dumps(rows[-1], default=float), flush=True)
     OUT.mkdir(exist_ok=True)
-    name = "pair_radius_full.json" if args.full else "pair_radius.json"
+    name = args.out or ("pair_radius_full.json" if args.full else "pair_radius.json")
     (OUT / name).write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1, default=float))
 
 

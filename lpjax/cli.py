@@ -6,7 +6,7 @@
                           [--restart SNAP.h5] [--no-progress]
     lpjax run --restart SNAP.h5 [key=value ...]     # the case stored in the snapshot
     lpjax verify NAME [--output-dir DIR] [--quick] [--shock-volume RATIO]
-                      [--pair-radius min|max]
+                      [--pair-radius min|max|C]
     lpjax calibrate CONFIG.yaml --data MEASUREMENTS.csv [--params gruneisen,c0]
                     [--start NAME=V,...] [--bounds NAME=LO:HI,...] [--holdout 0,3]
                     [--iterations N] [--method gauss-newton|adam] [key=value ...]
@@ -65,9 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="2D/3D cases (noh, sedov, sedov-3d, sod-2d, yee, gresho): project the volume "
                         "onto the particle configuration at pairs across a pressure ratio above RATIO "
                         "(opt-in, lpjax.shock_volume; 3 is the value measured)")
-    p.add_argument("--pair-radius", choices=("min", "max"),
+    p.add_argument("--pair-radius", type=_pair_radius_arg, metavar="min|max|C",
                    help="2D/3D cases as --shock-volume: a pair within the smaller (min, the default) or "
-                        "the larger (max, opt-in) of the two particles' search radii (lpjax.pairs.pair_radius)")
+                        "the larger (max, opt-in) of the two particles' search radii, or the larger capped "
+                        "at C >= 1 times the smaller (lpjax.pairs.pair_radius)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("calibrate", help="fit coefficients to measured splash velocities",
@@ -174,6 +175,15 @@ def _cmd_run(args) -> int:
                          "'lpjax list'), or --restart SNAP.h5")
     scene1d.run_case(cfg, restart=args.restart)
     return 0
+
+
+def _pair_radius_arg(text: str):
+    """--pair-radius: "min", "max" or a cap C >= 1 (lpjax.pairs.pair_cap)."""
+    from .pairs import check_pair_radius
+    try:  # float("mean") and a cap below 1 both fail here
+        return check_pair_radius(text if text in ("min", "max") else float(text))
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(f"must be 'min', 'max' or a number C >= 1; got {text!r}") from e
 
 
 def _cmd_verify(args) -> int:

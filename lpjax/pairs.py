@@ -8,7 +8,8 @@ local particle density around it, even where the neighbour list's cutoff (the la
 radius, for instance at the centre of a blast) is many local spacings wide.
 
 The larger radius, R_ij = max(r_i, r_j), is an option (``rule="max"``, opt-in through
-``solver_nd.run(pair_radius="max")``): behind a shock the compressed particles' radii
+``solver_nd.run(pair_radius="max")``), and so is the larger radius capped at c times the
+smaller (``rule=c``, :func:`pair_radius`): behind a shock the compressed particles' radii
 shrink below the spacing of the cold gas ahead, and with the smaller radius they lose
 every pair ahead of them; the empty sectors then get vacuum ghosts inside the gas
 (docs/verification.md, "The pair radius at a shock").
@@ -39,21 +40,39 @@ KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few 
 PAIR_RADII = ("min", "max")  # R_ij: the smaller (the default) or the larger of r_i, r_j
 
 
-def pair_radius(ri, rj, rule: str = "min"):
-    """R_ij of radii ``ri``, ``rj`` (broadcast): min(r_i, r_j) (``rule`` "min", the
-    default) or max(r_i, r_j) ("max"); symmetric either way."""
-    if rule == "min":
+def pair_cap(rule) -> float:
+    """The cap c of a pair radius rule: R_ij = min(max(r_i, r_j), c min(r_i, r_j))
+    (:func:`pair_radius`). "min" is c = 1 (the default), "max" c = inf, and a number
+    c >= 1 is taken as it is."""
+    if isinstance(rule, str):
+        if rule == "min":
+            return 1.0
+        if rule == "max":
+            return float("inf")
+    elif isinstance(rule, (int, float, np.floating, np.integer)) and not isinstance(rule, bool):
+        if np.isfinite(rule) and rule >= 1.0:
+            return float(rule)
+    raise ValueError(f"pair_radius must be 'min', 'max' or a number c >= 1 (R_ij = min(max(r_i, r_j), "
+                     f"c min(r_i, r_j))); got {rule!r}")
+
+
+def pair_radius(ri, rj, rule="min"):
+    """R_ij of radii ``ri``, ``rj`` (broadcast), symmetric: min(r_i, r_j) (``rule`` "min",
+    the default), max(r_i, r_j) ("max"), or the larger radius capped at c times the
+    smaller, min(max(r_i, r_j), c min(r_i, r_j)) (a number c >= 1; :func:`pair_cap`)."""
+    c = pair_cap(rule)
+    if c == 1.0:
         return jnp.minimum(ri, rj)
-    if rule == "max":
+    if c == float("inf"):
         return jnp.maximum(ri, rj)
-    raise ValueError(f"pair_radius must be one of {', '.join(PAIR_RADII)}; got {rule!r}")
+    return jnp.minimum(jnp.maximum(ri, rj), c * jnp.minimum(ri, rj))
 
 
-def check_pair_radius(rule) -> str:
-    """The pair radius rule (:func:`pair_radius`), checked."""
-    if not isinstance(rule, str) or rule not in PAIR_RADII:
-        raise ValueError(f"pair_radius must be one of {', '.join(PAIR_RADII)}; got {rule!r}")
-    return rule
+def check_pair_radius(rule):
+    """The pair radius rule (:func:`pair_radius`), checked: "min", "max", or the cap as a
+    float (hashable, a static argument of the compiled chunk)."""
+    c = pair_cap(rule)
+    return "min" if c == 1.0 else "max" if c == float("inf") else c
 
 
 class Pairs(NamedTuple):
@@ -114,8 +133,8 @@ def offsets(x, i_rows, j, box=None):
     return d if box is None else minimum_image(d, box)
 
 
-def compact(x, radius, cand, K: int, box=None, rule: str = "min") -> Pairs:
-    """Pairs within R_ij = min(r_i, r_j) (``rule`` "max": max(r_i, r_j), :func:`pair_radius`)
+def compact(x, radius, cand, K: int, box=None, rule: str | float = "min") -> Pairs:
+    """Pairs within R_ij = min(r_i, r_j) (``rule`` "max" or a cap c: :func:`pair_radius`)
     among the candidates ``cand``: an (N, M) index array (padding N) or
     :class:`lpjax.neighbours.Candidates` (cell list and wide part)."""
     band = None
@@ -155,7 +174,7 @@ def prefix_count(keep):
     return running.T
 
 
-def refresh(p: Pairs, x, radius, box=None, rule: str = "min") -> Pairs:
+def refresh(p: Pairs, x, radius, box=None, rule: str | float = "min") -> Pairs:
     """The same pairs at new positions and radii: offsets and weights recomputed, a pair
     now beyond R_ij (:func:`pair_radius` of ``rule``) keeping its slot with weight 0. The step finds its
     pairs once (:func:`compact` within STEP_SLACK R_ij) and every sweep refreshes them at
@@ -170,7 +189,7 @@ def refresh(p: Pairs, x, radius, box=None, rule: str = "min") -> Pairs:
     return p._replace(d=d, w=jnp.where(p.mask, wendland(dist / R), 0.0))
 
 
-def all_pairs(x, radius, box=None, rule: str = "min") -> Pairs:
+def all_pairs(x, radius, box=None, rule: str | float = "min") -> Pairs:
     """The exact O(N^2) twin of :func:`compact`, for tests: every particle a candidate."""
     N = x.shape[0]
     cand = jnp.broadcast_to(jnp.arange(N)[None, :], (N, N))

@@ -29,7 +29,7 @@ import numpy as np
 from . import compiler, neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, check_pair_radius, compact, search_radius, step_reach
+from .pairs import STEP_SLACK, check_kappa, check_pair_radius, compact, pair_cap, search_radius, step_reach
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
@@ -168,44 +168,53 @@ class ResultND:
 
 
 WIDE_RATIO = 2.0  # radii above this times the 90th percentile make their particles "wide"
+WIDE_SHARE = 16  # with a pair radius above min(r_i, r_j): at most N / WIDE_SHARE wide particles
 
 
 def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Headroom(), kappa=None,
               pair_radius="min"):
     """A neighbour set and pair capacity K for ``state``, with the head room ``headroom``.
 
-    The cutoff covers STEP_SLACK r_i of every particle but the wide ones (lpjax.neighbours):
-    those whose radius is above WIDE_RATIO times the 90th percentile, or above what a
-    periodic box of three cells allows. Their number is rounded up to a power of two (the
-    shapes, and so the compiled chunk, survive small changes).
+    The cutoff covers the pair reach of every particle but the wide ones (lpjax.neighbours):
+    STEP_SLACK times the largest R_ij a particle can have, r_i under the default
+    min(r_i, r_j), min(c r_i, max_j r_j) under a pair radius capped at c
+    (:func:`lpjax.pairs.pair_radius`). Wide are those whose reach the cutoff does not
+    cover: the cutoff is WIDE_RATIO times the 90th percentile of the radii when the
+    largest radius is above that, and no more than a periodic box of three cells allows.
+    Their number is rounded up to a power of two (the shapes, and so the compiled chunk,
+    survive small changes). A wide particle's row holds every other wide particle beyond
+    the cutoff: a pair beyond it joins two wide particles, so the set is complete.
 
-    With ``pair_radius`` "max" no particle may be wide: a wide particle's row holds only
-    the other wide particles beyond the cutoff, which is complete only for pairs within
-    min(r_i, r_j). The cutoff then covers every radius, and a periodic box too small for
-    it raises.
+    With a pair radius above the smaller one a wide particle pairs with many (every one,
+    under "max"), and more particles are wide: the cutoff is shrunk only when at most
+    N / WIDE_SHARE particles become wide, and a periodic box that forces more raises.
     """
+    cap = pair_cap(pair_radius)
     r = np.asarray(search_radius(state.volume, state.dim, kappa, box=box))
     reach = headroom.margin * STEP_SLACK * r
+    pair_reach = np.minimum(cap * reach, reach.max())  # STEP_SLACK max_j R_ij, with head room
+    limit = len(r) if cap == 1.0 else max(8, len(r) // WIDE_SHARE)
     q = float(np.quantile(r, 0.9))
-    cutoff = float(reach.max())
-    if r.max() > WIDE_RATIO * q and pair_radius == "min":
-        cutoff = headroom.margin * STEP_SLACK * WIDE_RATIO * q
+    cutoff = float(pair_reach.max())
+    shrunk = headroom.margin * STEP_SLACK * WIDE_RATIO * q
+    if r.max() > WIDE_RATIO * q and np.count_nonzero(pair_reach > shrunk) <= limit:
+        cutoff = shrunk
     if box is not None:  # a periodic cell list needs three cells of cutoff (1 + skin) per side
         room = float(np.min(box)) / 3.0 * (1.0 - 1e-9)
         cutoff = min(cutoff, room / (1.0 + skin))
     # Wide: the reach the cutoff does not cover. Compared as the same product the cutoff was
     # taken from, so that particles at the largest radius are not wide by a rounding error
     # (which once made every particle of a uniform lattice wide: B = N extra candidates).
-    wide = np.flatnonzero(reach > cutoff)
-    if pair_radius != "min":  # no wide particles: the cutoff must cover every reach (less its head room)
-        over = np.flatnonzero(STEP_SLACK * r > cutoff)
-        if over.size:
-            i = int(over[np.argmax(r[over])])
-            raise ValueError(f"pair_radius={pair_radius!r} needs the cell list to cover every particle's radius, "
-                             f"and {over.size} particles reach beyond what the periodic box allows (a third of "
-                             f"its side, less the skin): particle {i} has radius {float(r[i]):.4g} in a box of "
-                             f"{min(box):.4g}. Use pair_radius='min' (the default) or a larger box")
-        wide = over
+    wide = np.flatnonzero(pair_reach > cutoff)
+    if wide.size > limit:  # only above min(r_i, r_j), in a periodic box: try without the head room
+        wide = np.flatnonzero(STEP_SLACK * np.minimum(cap * r, r.max()) > cutoff)
+        if wide.size > limit:
+            i = int(wide[np.argmax(r[wide])])
+            raise ValueError(f"pair_radius={pair_radius!r} needs the cell list to cover every particle's pair "
+                             f"radius, and {wide.size} particles reach beyond what the periodic box allows (a third "
+                             f"of its side, less the skin; at most {limit} may): particle {i} has radius "
+                             f"{float(r[i]):.4g} in a box of {min(box):.4g}. Use pair_radius='min' (the default), "
+                             f"a smaller cap or a larger box")
     B = 0 if wide.size == 0 else 1 << int(math.ceil(math.log2(max(wide.size, 8))))
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
                                wide=wide, wide_capacity=B, capacity_multiplier=headroom.capacity,
@@ -226,10 +235,18 @@ def _most_pairs(x, radius, cand, box, pair_radius="min"):
     return jnp.max(compact(x, radius, cand, cand.idx.shape[1], box, pair_radius).count)
 
 
+def _pair_reach(r, cap):
+    """The largest R_ij / STEP_SLACK each particle can have under a pair radius capped at
+    ``cap`` (:func:`_allocate`): r_i for the default min(r_i, r_j) (cap 1)."""
+    return r if cap == 1.0 else jnp.minimum(cap * r, jnp.max(r))
+
+
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO,
               shock_volume=None, pair_radius="min"):
+    cap = pair_cap(pair_radius)
+
     @compiler.jit
     def run_chunk(state, nset, eos, t, t_stop, cfl, parity0, pulse_dP=None, pulse_tau=None):
         tol = _finish_tol(t_stop, t.dtype)
@@ -268,7 +285,7 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
             new, info, nset1, dt, dE = jax.lax.cond(active, advance, hold, None)
             r1 = search_radius(new.volume, new.x.shape[1], kappa, box=box)
             outgrown = [neighbours.overflowed(nset1), info.pair_count > K,
-                        STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, r1)) > nset.cutoff]
+                        STEP_SLACK * jnp.max(jnp.where(nset.is_wide, 0.0, _pair_reach(r1, cap))) > nset.cutoff]
             if box is None:
                 lo = jnp.asarray(nset.origin, new.x.dtype)
                 hi = lo + jnp.asarray(nset.box, new.x.dtype)
@@ -307,7 +324,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
         volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
         jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None,
-        pair_radius: str = "min") -> ResultND:
+        pair_radius: str | float = "min") -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -339,11 +356,13 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     blast keeps most of its energy inside the shock, but 2D Sod's error grows by 8 to
     18% (docs/verification.md, "The volume at a shock"). Not with solid walls.
     ``pair_radius``: R_ij of the pairs, |d_ij| < R_ij: "min" (the default) or "max" of
-    r_i, r_j (:func:`lpjax.pairs.pair_radius`). An option under study, for the forward run
-    only: behind a shock the compressed particles keep their pairs with the cold gas
-    ahead, which the smaller radius drops (docs/verification.md, "The pair radius at a
-    shock"). It needs a cell list that covers every radius (no wide particles): in a
-    periodic box where one particle outgrows a third of the box it raises.
+    r_i, r_j, or a number c >= 1, the larger radius capped at c times the smaller
+    (:func:`lpjax.pairs.pair_radius`). An option under study, for the forward run only:
+    behind a shock the compressed particles keep their pairs with the cold gas ahead,
+    which the smaller radius drops (docs/verification.md, "The pair radius at a shock").
+    Above the smaller radius a particle with a large radius (the hot centre of a blast)
+    pairs with many (every one within its radius, under "max"), so the cell list covers
+    more, and in a periodic box too small for it the run raises.
     """
     sweep.check_dissipation(dissipation)
     shock_volume = sweep.check_shock_volume(shock_volume)
@@ -377,7 +396,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     since = 0  # steps since the last allocation
     diag = {"particle_steps_below_order": 0, "particle_steps_order0": 0, "ill_conditioned": 0,
             "max_surface_particles": 0, "max_pairs": 0, "reallocations": 0, "K": K,
-            "reallocation_causes": dict.fromkeys(REGROW, 0)}
+            "reallocation_causes": dict.fromkeys(REGROW, 0), "max_wide": int(np.sum(np.asarray(nset.is_wide)))}
     bar = progress_bar(t_end) if progress else None
     w0 = _time.perf_counter()
     snaps = []
@@ -416,6 +435,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
                     for b, name in enumerate(REGROW):
                         diag["reallocation_causes"][name] += (int(why) >> b) & 1
                     diag["K"] = K
+                    diag["max_wide"] = max(diag["max_wide"], int(np.sum(np.asarray(nset.is_wide))))
                 elif int(k) == 0 and float(ts - t_new) > float(_finish_tol(ts, dtype)):
                     raise NonPhysicalStateError(steps, float(t_new), -1, "time step collapsed to 0")
                 t = t_new

@@ -274,7 +274,7 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
-          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str = "min"):
+          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str | float = "min"):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
     ``jump_ratio``: the pressure ratio across a pair above which the closure leaves a
@@ -286,7 +286,7 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images.
     ``kappa``: search radius in local spacings (:func:`lpjax.pairs.search_radius`; None:
     the default ``KAPPA`` of the dimension). ``pair_radius``: R_ij of the pairs, "min" or
-    "max" of r_i, r_j (:func:`lpjax.pairs.pair_radius`)."""
+    "max" of r_i, r_j, or a cap c (:func:`lpjax.pairs.pair_radius`)."""
     N, dim = state.x.shape
     ua = component(state.u, axis)
     xa = component(state.x, axis)
@@ -419,7 +419,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
          kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
-         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str = "min"):
+         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str | float = "min"):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
@@ -486,9 +486,9 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
 
 
 def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = None,
-               pair_radius: str = "min") -> Pairs:
+               pair_radius: str | float = "min") -> Pairs:
     """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j) (or
-    max: ``pair_radius``), among the candidates (:func:`lpjax.pairs.compact`), at the
+    as ``pair_radius`` says, :func:`lpjax.pairs.pair_radius`), among the candidates (:func:`lpjax.pairs.compact`), at the
     positions the step starts from. Every sweep of the step refreshes it
     (:func:`lpjax.pairs.refresh`)."""
     return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box,

@@ -185,10 +185,14 @@ def test_verify_calls_run_case(tmp_path, capsys, monkeypatch):
     assert run_cli(capsys, "verify", "fake", "--output-dir", tmp_path, "--quick")[0] == 0
     assert run_cli(capsys, "verify", "fake", "--shock-volume", "3")[0] == 0
     assert run_cli(capsys, "verify", "fake", "--pair-radius", "max")[0] == 0
+    assert run_cli(capsys, "verify", "fake", "--pair-radius", "2.5")[0] == 0
     assert calls == [("fake", str(tmp_path), True, {}), ("fake", "runs/verify", False, {"shock_volume": 3.0}),
-                     ("fake", "runs/verify", False, {"pair_radius": "max"})]
-    with pytest.raises(SystemExit):  # argparse: not one of the choices
-        run_cli(capsys, "verify", "fake", "--pair-radius", "mean")
+                     ("fake", "runs/verify", False, {"pair_radius": "max"}),
+                     ("fake", "runs/verify", False, {"pair_radius": 2.5})]
+    for bad in ("mean", "0.5"):  # argparse: neither a rule nor a cap >= 1
+        with pytest.raises(SystemExit):
+            run_cli(capsys, "verify", "fake", "--pair-radius", bad)
+        assert f"must be 'min', 'max' or a number C >= 1; got {bad!r}" in capsys.readouterr().err
     monkeypatch.setattr(verify, "run_case", lambda name, output_dir, quick, options: {"passed": False})
     assert run_cli(capsys, "verify", "fake")[0] == 1
 
