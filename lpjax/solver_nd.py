@@ -206,8 +206,11 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
     # taken from, so that particles at the largest radius are not wide by a rounding error
     # (which once made every particle of a uniform lattice wide: B = N extra candidates).
     wide = np.flatnonzero(pair_reach > cutoff)
-    if wide.size > limit:  # only above min(r_i, r_j), in a periodic box: try without the head room
-        wide = np.flatnonzero(STEP_SLACK * np.minimum(cap * r, r.max()) > cutoff)
+    if wide.size > limit:  # only above min(r_i, r_j), in a periodic box: try with a quarter of the head room
+        # (a quarter, not none: the set reallocated from the same state after a radius outgrew
+        # it must differ, and it does, since the margin grows at each reallocation)
+        room_left = 1.0 + 0.25 * (headroom.margin - 1.0)
+        wide = np.flatnonzero(room_left * STEP_SLACK * np.minimum(cap * r, r.max()) > cutoff)
         if wide.size > limit:
             i = int(wide[np.argmax(r[wide])])
             raise ValueError(f"pair_radius={pair_radius!r} needs the cell list to cover every particle's pair "
