@@ -3,9 +3,10 @@ capped at c times the smaller (opt-in, ``solver_nd.run(pair_radius="max" or c)``
 docs/verification.md, "The pair radius at a shock").
 
     python experiments/pair_radius.py            # Noh 24, Sod 2D 50, the stream collision, Yee 32/64,
-                                                 # Sedov 41 (periodic, and in free space)
+                                                 # Sedov 41 and 61 (periodic), min and max
     python experiments/pair_radius.py --full     # also Noh 40 and Sod 2D 100
     python experiments/pair_radius.py --rules 2 3 --out pair_radius_caps.json   # caps 2 and 3
+    python experiments/pair_radius.py --cases sedov --rules min 2 --out pair_radius_sedov.json
 
 Runs each case with both rules one after the other, prints each row and writes
 experiments/results/pair_radius.json (pair_radius_full.json with --full; --out names another). A run that
@@ -26,7 +27,7 @@ from lpjax import problems_nd, solver_nd, verify_nd
 
 OUT = Path(__file__).parent / "results"
 KEYS = ("post_shock_density", "centre_density", "x", "diagonal", "l1_density", "l1_velocity", "order_density",
-        "order_velocity", "rel_error", "rel_error_half_height", "energy_share_beyond", "volume_over_box",
+        "order_velocity", "rel_error", "rel_error_half_height", "peak_density", "energy_share_beyond", "volume_over_box",
         "front_rel_min_median_max", "thrown_ahead", "energy_rel_drift", "steps", "K", "max_wide", "wall_s")
 STAR = 1.5759  # the exact star density of problems_nd.stream_collision (tests/test_sweep.py)
 
@@ -62,13 +63,16 @@ def main():
     ap.add_argument("--rules", nargs="*", default=["min", "max"])
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--out", help="the JSON's name in experiments/results")
+    ap.add_argument("--cases", nargs="*", help="only these cases (noh, sod_2d, collision, yee, sedov, sedov_free)")
     args = ap.parse_args()
     rules = [r if r in ("min", "max") else float(r) for r in args.rules]
     lpjax.set_precision("float64")
     cases = [("noh", {"n": 24}), ("sod_2d", {"n": 50}), ("collision", {}), ("yee", {"ns": (32, 64)}),
-             ("sedov", {"n": 41}), ("sedov_free", {"n": 41})]
+             ("sedov", {"n": 41}), ("sedov", {"n": 61})]
     if args.full:
         cases += [("noh", {"n": 40}), ("sod_2d", {"n": 100})]
+    if args.cases:
+        cases = [c for c in cases if c[0] in args.cases] + ([("sedov_free", {"n": 41})] if "sedov_free" in args.cases else [])
     rows = []
     for case, kw in cases:
         for rule in rules:
@@ -78,13 +82,16 @@ def main():
                 res = fn(**kw, pair_radius=rule)
                 row = {k: res[k] for k in KEYS if k in res} | ({"star_density": res["star_density"]}
                                                                if case == "collision" else {})
+                if "diagnostics" in res:
+                    row |= {"K": res["diagnostics"]["K"], "max_wide": res["diagnostics"]["max_wide"]}
             except (lpjax.errors.LPError, ValueError) as e:  # a run that stops or is refused says why
                 row = {"stopped": str(e)}
             rows.append({"case": case, **kw, "pair_radius": rule, **row, "total_s": time.perf_counter() - t0})
             print(json.dumps(rows[-1], default=float), flush=True)
-    OUT.mkdir(exist_ok=True)
-    name = args.out or ("pair_radius_full.json" if args.full else "pair_radius.json")
-    (OUT / name).write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1, default=float))
+            OUT.mkdir(exist_ok=True)
+            name = args.out or ("pair_radius_full.json" if args.full else "pair_radius.json")
+            (OUT / name).write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1,
+                                               default=float))
 
 
 if __name__ == "__main__":
