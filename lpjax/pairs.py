@@ -37,9 +37,6 @@ KAPPA = {2: 2.5, 3: 2.0}
 KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few pairs for a linear fit
 
 
-PAIR_RADII = ("min", "max")  # R_ij: the smaller (the default) or the larger of r_i, r_j
-
-
 def pair_cap(rule) -> float:
     """The cap c of a pair radius rule: R_ij = min(max(r_i, r_j), c min(r_i, r_j))
     (:func:`pair_radius`). "min" is c = 1 (the default), "max" c = inf, and a number

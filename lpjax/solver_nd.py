@@ -213,10 +213,11 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
         wide = np.flatnonzero(room_left * STEP_SLACK * np.minimum(cap * r, r.max()) > cutoff)
         if wide.size > limit:
             i = int(wide[np.argmax(r[wide])])
+            where = f" in a box of {min(box):.4g}" if box else ""
             raise ValueError(f"pair_radius={pair_radius!r} needs the cell list to cover every particle's pair "
                              f"radius, and {wide.size} particles reach beyond what the periodic box allows (a third "
                              f"of its side, less the skin; at most {limit} may): particle {i} has radius "
-                             f"{float(r[i]):.4g} in a box of {min(box):.4g}. Use pair_radius='min' (the default), "
+                             f"{float(r[i]):.4g}{where}. Use pair_radius='min' (the default), "
                              f"a smaller cap or a larger box")
     B = 0 if wide.size == 0 else 1 << int(math.ceil(math.log2(max(wide.size, 8))))
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
