@@ -62,7 +62,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="where its outputs go (default: runs/verify)")
     p.add_argument("--quick", action="store_true", help="a smaller, faster version")
     p.add_argument("--shock-volume", type=float, metavar="RATIO",
-                   help="2D/3D cases (noh, sedov, sedov-3d, sod-2d, yee, gresho): project the volume "
+                   help="2D/3D cases (noh, sedov, sedov-3d, sod-2d, yee, gresho, vacuum-disk, vacuum-ball): project the volume "
                         "onto the particle configuration at pairs across a pressure ratio above RATIO "
                         "(opt-in, lpjax.shock_volume; 3 is the value measured)")
     p.add_argument("--pair-radius", type=_pair_radius_arg, metavar="min|max|C",

@@ -249,7 +249,7 @@ def noh(n=40, t_end=0.6, out=None, **options):
             "bar": "median density on 0.08 < r < 0.16 within 5% of 16"}
 
 
-def vacuum_disk(ns=(16, 32), dim=2, t_end=0.1, out=None):
+def vacuum_disk(ns=(16, 32), dim=2, t_end=0.1, out=None, **options):
     """A disk (ball) of gas, rho = P = 1, gamma 1.4, expanding into vacuum: mass conserved
     exactly, the fastest particle against the escape speed 2 c0 / (gamma - 1) (approached
     only as the outer particle's mass goes to zero, as in 1D: docs/verification.md)."""
@@ -257,7 +257,7 @@ def vacuum_disk(ns=(16, 32), dim=2, t_end=0.1, out=None):
     rows = []
     for n in ns:
         prob = problems_nd.vacuum_ball(n, dim=dim)
-        res = solver_nd.run(prob, t_end)
+        res = solver_nd.run(prob, t_end, **options)
         sp = np.linalg.norm(np.asarray(res.state.u), axis=1)
         c = res.conservation
         rows.append({"n": n, "front_speed": float(sp.max()), "front_over_escape": float(sp.max() / esc),
@@ -370,5 +370,5 @@ CASES_ND = {"gresho": gresho, "disorder": disorder, "yee": yee, "sod-2d": sod_2d
             "sedov-3d": lambda n=25, out=None, **kw: sedov(n=n, dim=3, out=out, **kw)}
 QUICK_ND = {"gresho": dict(ns=(32, 64)), "disorder": dict(ns=(16, 32, 64)), "yee": dict(ns=(32, 64)), "sod-2d": dict(n=50), "sedov": dict(n=41), "noh": dict(n=24),
             "vacuum-disk": dict(ns=(12, 24)), "vacuum-ball": dict(ns=(8, 12)), "sedov-3d": dict(n=21)}
-# the cases that pass keyword arguments on to solver_nd.run (lpjax verify NAME --shock-volume R)
-SOLVER_OPTION_CASES = ("gresho", "yee", "sod-2d", "sedov", "sedov-3d", "noh")
+# the cases that pass keyword arguments on to solver_nd.run (lpjax verify NAME --shock-volume R, --pair-radius C)
+SOLVER_OPTION_CASES = ("gresho", "yee", "sod-2d", "sedov", "sedov-3d", "noh", "vacuum-disk", "vacuum-ball")
