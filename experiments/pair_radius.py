@@ -8,9 +8,11 @@ docs/verification.md, "The pair radius at a shock").
     python experiments/pair_radius.py --rules 2 3 --out pair_radius_caps.json   # caps 2 and 3
     python experiments/pair_radius.py --cases sedov --rules min 2 --out pair_radius_sedov.json
 
-Runs each case with both rules one after the other, prints each row and writes
-experiments/results/pair_radius.json (pair_radius_full.json with --full; --out names another). A run that
-stops or is refused records the message.
+Runs each case with each rule one after the other, prints each row and writes
+experiments/results/pair_radius.json (pair_radius_full.json with --full; --out names
+another) after every row. A run that stops or is refused records the message. Under "max"
+a Sedov blast's hot centre pairs with every particle within its radius (K of several
+hundred): the periodic 41^2 blast ran 30 minutes on 2026-12-24 and was stopped.
 """
 from __future__ import annotations
 
@@ -48,8 +50,8 @@ def collision(pair_radius, n=20, rows=16, t_end=0.15):
 def sedov_free(pair_radius, n=41, t_end=0.5):
     """Sedov's blast of :func:`lpjax.verify_nd.sedov` with the periodic box taken away: the
     same lattice in free space, a free surface outside (cold gas, P0 = 1e-6, at rest: it
-    has not moved by t = 0.5). The larger radius refuses the periodic blast (its centre
-    outgrows a third of the box), not this one. Volumes over the lattice's box."""
+    has not moved by t = 0.5). A larger radius can be refused in the periodic box (the centre
+    outgrows a third of it), not here. Volumes over the lattice's box."""
     per = problems_nd.sedov(n)
     prob = solver_nd.ProblemND(per.state, per.eos, None, "sedov-free", surfaces=True, meta=per.meta)
     res = solver_nd.run(prob, t_end, pair_radius=pair_radius)
@@ -71,8 +73,10 @@ def main():
              ("sedov", {"n": 41}), ("sedov", {"n": 61})]
     if args.full:
         cases += [("noh", {"n": 40}), ("sod_2d", {"n": 100})]
-    if args.cases:
-        cases = [c for c in cases if c[0] in args.cases] + ([("sedov_free", {"n": 41})] if "sedov_free" in args.cases else [])
+    if args.cases:  # sedov_free runs only when asked for
+        cases = [c for c in cases + [("sedov_free", {"n": 41})] if c[0] in args.cases]
+    OUT.mkdir(exist_ok=True)
+    path = OUT / (args.out or ("pair_radius_full.json" if args.full else "pair_radius.json"))
     rows = []
     for case, kw in cases:
         for rule in rules:
@@ -88,10 +92,7 @@ def main():
                 row = {"stopped": str(e)}
             rows.append({"case": case, **kw, "pair_radius": rule, **row, "total_s": time.perf_counter() - t0})
             print(json.dumps(rows[-1], default=float), flush=True)
-            OUT.mkdir(exist_ok=True)
-            name = args.out or ("pair_radius_full.json" if args.full else "pair_radius.json")
-            (OUT / name).write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1,
-                                               default=float))
+            path.write_text(json.dumps({"date": time.strftime("%Y-%m-%d"), "rows": rows}, indent=1, default=float))
 
 
 if __name__ == "__main__":

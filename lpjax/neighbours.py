@@ -20,7 +20,8 @@ positions) and updated inside; every update carries overflow flags. The rules lp
   and a wide particle also takes every other wide particle as a candidate beyond ``c``
   (:func:`candidates`). Since a pair needs |d| < min(r_i, r_j), a pair beyond ``c`` joins
   two wide particles, so the two parts together are complete and do not overlap. (Pairs
-  within max(r_i, r_j), an option of the solver, are not: it allocates no wide particles.)
+  within a larger radius, an option of the solver, need more wide particles: those whose
+  pair reach the cutoff does not cover; lpjax.solver_nd._allocate, docs/method_nd.md.)
 """
 from __future__ import annotations
 

@@ -192,7 +192,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
     cap = pair_cap(pair_radius)
     r = np.asarray(search_radius(state.volume, state.dim, kappa, box=box))
     reach = headroom.margin * STEP_SLACK * r
-    pair_reach = np.minimum(cap * reach, reach.max())  # STEP_SLACK max_j R_ij, with head room
+    pair_reach = _pair_reach(reach, cap, np)  # STEP_SLACK max_j R_ij, with head room
     limit = len(r) if cap == 1.0 else max(8, len(r) // WIDE_SHARE)
     q = float(np.quantile(r, 0.9))
     cutoff = float(pair_reach.max())
@@ -210,7 +210,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
         # (a quarter, not none: the set reallocated from the same state after a radius outgrew
         # it must differ, and it does, since the margin grows at each reallocation)
         room_left = 1.0 + 0.25 * (headroom.margin - 1.0)
-        wide = np.flatnonzero(room_left * STEP_SLACK * np.minimum(cap * r, r.max()) > cutoff)
+        wide = np.flatnonzero(room_left * STEP_SLACK * _pair_reach(r, cap, np) > cutoff)
         if wide.size > limit:
             i = int(wide[np.argmax(r[wide])])
             where = f" in a box of {min(box):.4g}" if box else ""
@@ -239,10 +239,11 @@ def _most_pairs(x, radius, cand, box, pair_radius="min"):
     return jnp.max(compact(x, radius, cand, cand.idx.shape[1], box, pair_radius).count)
 
 
-def _pair_reach(r, cap):
-    """The largest R_ij / STEP_SLACK each particle can have under a pair radius capped at
-    ``cap`` (:func:`_allocate`): r_i for the default min(r_i, r_j) (cap 1)."""
-    return r if cap == 1.0 else jnp.minimum(cap * r, jnp.max(r))
+def _pair_reach(r, cap, xp=jnp):
+    """The largest R_ij each particle of radius ``r`` can have under a pair radius capped
+    at ``cap``, min(c r_i, max_j r_j) (:func:`_allocate`): r_i for the default
+    min(r_i, r_j) (cap 1). ``xp``: numpy on the host, jax.numpy inside the chunk."""
+    return r if cap == 1.0 else xp.minimum(cap * r, xp.max(r))
 
 
 @functools.lru_cache(maxsize=32)

@@ -487,10 +487,10 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
 
 def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = None,
                pair_radius: str | float = "min") -> Pairs:
-    """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j) (or
-    as ``pair_radius`` says, :func:`lpjax.pairs.pair_radius`), among the candidates (:func:`lpjax.pairs.compact`), at the
-    positions the step starts from. Every sweep of the step refreshes it
-    (:func:`lpjax.pairs.refresh`)."""
+    """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j) (or as
+    ``pair_radius`` says, :func:`lpjax.pairs.pair_radius`), among the candidates
+    (:func:`lpjax.pairs.compact`), at the positions the step starts from. Every sweep of
+    the step refreshes it (:func:`lpjax.pairs.refresh`)."""
     return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box,
                    pair_radius)
 
