@@ -27,7 +27,8 @@ Run:  python experiments/bench_nd.py --repeats 1   (full, 29 min on this 2-core 
 Prints a markdown table and writes JSON to experiments/results/bench_nd.json
 (bench_nd_quick.json with --quick). Every program is compiled with lpjax's compiler
 options (lpjax.compiler); ``--xla-defaults`` compiles with XLA's defaults instead, for an
-A/B comparison (the JSON name then ends in ``_xla_defaults``).
+A/B comparison (the JSON name then ends in ``_xla_defaults``). ``--pair-radius min|max|C`` sets
+the pair radius rule of a ``--one`` row (default lpjax.pairs.PAIR_RADIUS).
 """
 from __future__ import annotations
 
@@ -80,7 +81,7 @@ def _median_time(fn, *args, n=5):
     return statistics.median(ts)
 
 
-def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
+def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False, pair_radius=None):
     import jax
     import jax.numpy as jnp
 
@@ -96,9 +97,11 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
     box = tuple(float(b) for b in prob.box)
     dt_ = st.x.dtype
     t0 = time.perf_counter()
-    nset, K = solver_nd._allocate(st, box)
+    rule = pairs.check_pair_radius(pairs.PAIR_RADIUS if pair_radius is None else pair_radius)
+    nset, K = solver_nd._allocate(st, box, pair_radius=rule)
     alloc_s = time.perf_counter() - t0
-    fn = solver_nd._chunk_fn(order, "extremum", K, box, False, chunk, True, geometry.CLOSURE_ITERS)
+    fn = solver_nd._chunk_fn(order, "extremum", K, box, False, chunk, True, geometry.CLOSURE_ITERS,
+                             pair_radius=rule)
 
     def call(s, ns):
         out = fn(s, ns, eos, jnp.asarray(0.0, dt_), jnp.asarray(1e9, dt_), jnp.asarray(0.4, dt_),
@@ -125,9 +128,9 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
 
     # shares of one x sweep, at the state reached
     cand = ns.idx
-    dt = sweep.stable_dt(s, eos, sweep.step_pairs(s, cand, K, box), 0.4, box)
+    dt = sweep.stable_dt(s, eos, sweep.step_pairs(s, cand, K, box, None, rule), 0.4, box)
     r = pairs.search_radius(s.volume, dim)
-    f_pairs = compiler.jit(lambda x, r, c: pairs.compact(x, r, c, K, box))
+    f_pairs = compiler.jit(lambda x, r, c: pairs.compact(x, r, c, K, box, rule))
     P = f_pairs(s.x, r, cand)
 
     def geom(P, vol, r):
@@ -137,7 +140,7 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
 
     f_geom = compiler.jit(geom)
     f_sweep = compiler.jit(lambda s, c, dt: sweep.sweep(s, eos, c, 0, dt, order=order, limiter="extremum",
-                                                   K=K, box=box, surfaces=False)[0])
+                                                   K=K, box=box, surfaces=False, pair_radius=rule)[0])
     t_pairs = _median_time(f_pairs, s.x, r, cand)
     t_geom = _median_time(f_geom, P, s.volume, r)
     t_sweep = _median_time(f_sweep, s, cand, dt)
@@ -158,6 +161,11 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False):
     }
 
 
+def pairs_default():
+    from lpjax.pairs import PAIR_RADIUS
+    return PAIR_RADIUS
+
+
 def neighbours_shift(ns):
     """A uniform displacement past the skin, so that jax-md's update rebuilds."""
     return ns.cutoff * max(ns.skin, 0.05) * 1.01
@@ -170,11 +178,16 @@ def main(argv=None):
     ap.add_argument("--chunk", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--xla-defaults", action="store_true", help="compile with XLA's default options")
+    ap.add_argument("--pair-radius", default=None, metavar="min|max|C",
+                    help="the pair radius rule of --one (default lpjax.pairs.PAIR_RADIUS)")
     a = ap.parse_args(argv)
     if a.one:
         dim, N, order, prec = int(a.one[0]), int(a.one[1]), int(a.one[2]), a.one[3]
         chunk = a.chunk or (16 if N <= 20000 else 4)
-        print(json.dumps(run_one(dim, N, order, prec, chunk, a.repeats, a.xla_defaults)))
+        rule = None if a.pair_radius is None else (a.pair_radius if a.pair_radius in ("min", "max")
+                                                   else float(a.pair_radius))
+        print(json.dumps({**run_one(dim, N, order, prec, chunk, a.repeats, a.xla_defaults, rule),
+                          "pair_radius": rule if rule is not None else pairs_default()}))
         return 0
     sizes = (10_000,) if a.quick else (10_000, 100_000)
     rows = []

@@ -45,7 +45,7 @@ import numpy as np
 from . import neighbours, sweep
 from .errors import LPError, NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, search_radius
+from .pairs import PAIR_RADIUS, STEP_SLACK, check_kappa, check_pair_radius, search_radius
 from .solver import check_numerics, normalize_limiter
 from .solver_nd import CUTOFF_MARGIN, FIELDS, _gravity, step_failure
 from .state import Particles
@@ -77,6 +77,7 @@ class Plan(eqx.Module):
     kappa: float | None = eqx.field(static=True, default=None)
     dissipation: str = eqx.field(static=True, default="axis")
     jump_ratio: float = eqx.field(static=True, default=sweep.JUMP_RATIO)
+    pair_radius: str | float = eqx.field(static=True, default=PAIR_RADIUS)
 
 
 class LPState(eqx.Module):
@@ -100,7 +101,8 @@ class SolverState(eqx.Module):
 def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="extremum",
          closure: int = CLOSURE_ITERS, step_margin: float = 1.25, pair_margin: float = 1.5,
          capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None,
-         dissipation: str = "axis", jump_ratio: float = sweep.JUMP_RATIO):
+         dissipation: str = "axis", jump_ratio: float = sweep.JUMP_RATIO,
+         pair_radius: str | float = PAIR_RADIUS):
     """Run ``problem`` forward (:func:`lpjax.solver_nd.run`) and size a differentiated run.
 
     The forward run has no intermediate output times, so that its steps are the ones
@@ -110,7 +112,9 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     CUTOFF_MARGIN); jax-md's buffer has ``capacity_multiplier``
     head room; K is ``pair_margin`` times the largest pair count and ``max_steps``
     ``step_margin`` times the forward run's steps (plus 16). ``kappa`` (the search radius
-    in local spacings), ``dissipation`` and ``jump_ratio``: as :func:`lpjax.solver_nd.run`'s.
+    in local spacings), ``dissipation``, ``jump_ratio`` and ``pair_radius``: as
+    :func:`lpjax.solver_nd.run`'s. The cutoff covers every pair radius the rule allows
+    (R_ij <= max_j r_j).
     A run with other parameters (a gradient's neighbourhood, or a calibration's iterates) may need
     more; it says so (:class:`CapacityError`) rather than drop anything.
 
@@ -132,8 +136,9 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     dim = problem.state.dim
     kappa = check_kappa(kappa)
     jump_ratio = sweep.check_jump_ratio(jump_ratio)
+    pair_radius = check_pair_radius(pair_radius)
     fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure, kappa=kappa,
-              dissipation=dissipation, jump_ratio=jump_ratio)
+              dissipation=dissipation, jump_ratio=jump_ratio, pair_radius=pair_radius)
     x0, x1 = np.asarray(problem.state.x), np.asarray(fwd.state.x)
     lo, hi = np.minimum(x0.min(0), x1.min(0)), np.maximum(x0.max(0), x1.max(0))
     lo, hi = lo - box_margin * (hi - lo), hi + box_margin * (hi - lo)
@@ -144,7 +149,8 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     K = max(8, int(math.ceil(pair_margin * fwd.diagnostics["max_pairs"])) + 2)
     p = Plan(nset, K, int(math.ceil(step_margin * fwd.steps)) + 16, float(t_end), int(order),
              float(cfl), normalize_limiter(limiter), int(closure), None, bool(problem.surfaces),
-             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa, dissipation, jump_ratio)
+             problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa, dissipation, jump_ratio,
+             pair_radius)
     return p, fwd
 
 
@@ -172,11 +178,13 @@ class LPSolver(diffrax.AbstractSolver):
         new, info = sweep.step(state, eos, cand, dt, st.parity,
                                order=p.order, limiter=p.limiter, K=p.K, box=None,
                                surfaces=p.surfaces, closure=p.closure, walls=p.walls,
-                               gravity=p.gravity, base=sweep.step_pairs(state, cand, p.K, None, p.kappa),
+                               gravity=p.gravity,
+                               base=sweep.step_pairs(state, cand, p.K, None, p.kappa, p.pair_radius),
                                kappa=p.kappa, dissipation=p.dissipation, jump_ratio=p.jump_ratio,
+                               pair_radius=p.pair_radius,
                                scan_sweeps=False)  # reverse mode is faster through unrolled sweeps
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
-        reach = STEP_SLACK * jnp.max(r1)  # what the next step's pairs need (pairs.step_reach)
+        reach = STEP_SLACK * jnp.max(r1)  # what the next step's pairs need, at most (pairs.step_reach)
         nset1 = neighbours.update(st.nset, new.x, reach)
         lo = jnp.asarray(st.nset.origin, new.x.dtype)
         hi = lo + jnp.asarray(st.nset.box, new.x.dtype)
@@ -198,7 +206,7 @@ class LPSolver(diffrax.AbstractSolver):
                           i32(jnp.where(fail, field, st.fail_field)),
                           i32(st.steps + ok), i32(jnp.maximum(st.max_pairs, info.pair_count)))
         dt_next = sweep.stable_dt(state1, eos, sweep.step_pairs(state1, neighbours.candidates(nset_out), p.K, None,
-                                                                p.kappa), p.cfl, None, p.kappa)
+                                                                p.kappa, p.pair_radius), p.cfl, None, p.kappa)
         # after a failure the run ends at once (the clamp lands the next step on t1)
         dt_next = jnp.where(active & ok, dt_next, jnp.asarray(2.0 * p.t_end, dt_next.dtype))
         y1 = LPState(state1, dt_next)
@@ -282,7 +290,8 @@ def rollout(state: Particles, eos, p: Plan, *, checkpoints: int | None | str = "
         if not (isinstance(checkpoints, (int, np.integer)) and checkpoints >= 1):
             raise ValueError(f"checkpoints must be 'auto', None or an integer >= 1; got {checkpoints!r}")
         checkpoints = int(min(checkpoints, max(1, p.max_steps - 1)))  # see auto_checkpoints
-    dt0 = sweep.stable_dt(state, eos, sweep.step_pairs(state, neighbours.candidates(p.nset), p.K, None, p.kappa),
+    dt0 = sweep.stable_dt(state, eos, sweep.step_pairs(state, neighbours.candidates(p.nset), p.K, None, p.kappa,
+                                                       p.pair_radius),
                           p.cfl, None, p.kappa)
     dtype = state.x.dtype
     sol = diffrax.diffeqsolve(

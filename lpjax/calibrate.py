@@ -269,7 +269,8 @@ class SplashModel:
         self.intensity0 = float(cfg["beam"]["protons_per_pulse"])
         nm = cfg["numerics"]
         self.numerics = dict(order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"], closure=nm["closure"],
-                             kappa=nm["kappa"], dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"])
+                             kappa=nm["kappa"], dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"],
+                             pair_radius=scene_nd.pair_radius(nm))
         self.t_end = float(cfg["scene"]["t_end"])
         self.plan = None
 

@@ -66,9 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "onto the particle configuration at pairs across a pressure ratio above RATIO "
                         "(opt-in, lpjax.shock_volume; 3 is the value measured)")
     p.add_argument("--pair-radius", type=_pair_radius_arg, metavar="min|max|C",
-                   help="2D/3D cases as --shock-volume: a pair within the smaller (min, the default) or "
-                        "the larger (max, opt-in) of the two particles' search radii, or the larger capped "
-                        "at C >= 1 times the smaller (lpjax.pairs.pair_radius)")
+                   help="2D/3D cases as --shock-volume: a pair within the smaller (min) or the larger "
+                        "(max) of the two particles' search radii, or the larger capped at C >= 1 times "
+                        "the smaller (default 2, lpjax.pairs.pair_radius)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("calibrate", help="fit coefficients to measured splash velocities",

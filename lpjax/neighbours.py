@@ -18,10 +18,11 @@ positions) and updated inside; every update carries overflow flags. The rules lp
   an expansion into vacuum) would make every cell that wide. They are instead listed as
   "wide" (:func:`allocate`'s ``wide``): the cell list covers the cutoff ``c`` of the others,
   and a wide particle also takes every other wide particle as a candidate beyond ``c``
-  (:func:`candidates`). Since a pair needs |d| < min(r_i, r_j), a pair beyond ``c`` joins
+  (:func:`candidates`). When a pair needs |d| < min(r_i, r_j), a pair beyond ``c`` joins
   two wide particles, so the two parts together are complete and do not overlap. (Pairs
-  within a larger radius, an option of the solver, need more wide particles: those whose
-  pair reach the cutoff does not cover; lpjax.solver_nd._allocate, docs/method_nd.md.)
+  within a larger radius, the solver's default cap of twice the smaller, need more wide
+  particles: those whose pair reach the cutoff does not cover; lpjax.solver_nd._allocate,
+  docs/method_nd.md.)
 """
 from __future__ import annotations
 

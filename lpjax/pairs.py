@@ -1,18 +1,20 @@
 """Symmetric particle pairs of fixed capacity, compacted from a neighbour set's candidates.
 
-A pair (i, j) is kept when |x_j - x_i| < R_ij = min(r_i, r_j), r the search radius that
-follows the specific volume (:func:`search_radius`). The criterion is symmetric, so j is
-a pair of i exactly when i is a pair of j, which is what makes pairwise fluxes telescope
-(:mod:`lpjax.sweep`). Taking the smaller radius bounds a particle's pair count by the
-local particle density around it, even where the neighbour list's cutoff (the largest
-radius, for instance at the centre of a blast) is many local spacings wide.
+A pair (i, j) is kept when |x_j - x_i| < R_ij, r the search radius that follows the
+specific volume (:func:`search_radius`) and R_ij symmetric in i and j
+(:func:`pair_radius`), so j is a pair of i exactly when i is a pair of j, which is what
+makes pairwise fluxes telescope (:mod:`lpjax.sweep`).
 
-The larger radius, R_ij = max(r_i, r_j), is an option (``rule="max"``, opt-in through
-``solver_nd.run(pair_radius="max")``), and so is the larger radius capped at c times the
-smaller (``rule=c``, :func:`pair_radius`): behind a shock the compressed particles' radii
-shrink below the spacing of the cold gas ahead, and with the smaller radius they lose
-every pair ahead of them; the empty sectors then get vacuum ghosts inside the gas
-(docs/verification.md, "The pair radius at a shock").
+The default, PAIR_RADIUS = 2, is the larger radius capped at twice the smaller,
+R_ij = min(max(r_i, r_j), 2 min(r_i, r_j)). Behind a shock the compressed particles'
+radii shrink below the spacing of the cold gas ahead; with the smaller radius alone
+(``rule="min"``, the default until 2026-12-24) they lose every pair ahead of them, the
+empty sectors get vacuum ghosts inside the gas, and Noh's post-shock density comes out at
+9.2 instead of 16 (docs/verification.md, "The pair radius at a shock"). The cap bounds a
+particle's pair count by the density of particles within twice its own radius, where
+the larger radius alone ("max") pairs the hot centre of a blast with every particle its
+radius covers. Where the radii are within a factor of 2 of each other (every smooth
+flow) the cap is the larger radius.
 
 Candidates come from a jax-md list (:mod:`lpjax.neighbours`) of capacity M; pairs are
 compacted into K <= M slots per particle by a prefix sum (no sorting). A particle with
@@ -36,10 +38,12 @@ STEP_SLACK = 1.1  # a step's pair set is found within 1.1 R_ij, then reweighted 
 KAPPA = {2: 2.5, 3: 2.0}
 KAPPA_MIN = 1.5  # below this a lattice particle's one-sided cones hold too few pairs for a linear fit
 
+PAIR_RADIUS = 2.0  # the default rule: R_ij = min(max(r_i, r_j), 2 min(r_i, r_j)) (module docstring)
+
 
 def pair_cap(rule) -> float:
     """The cap c of a pair radius rule: R_ij = min(max(r_i, r_j), c min(r_i, r_j))
-    (:func:`pair_radius`). "min" is c = 1 (the default), "max" c = inf, and a number
+    (:func:`pair_radius`). "min" is c = 1, "max" c = inf, and a number
     c >= 1 is taken as it is."""
     if isinstance(rule, str):
         if rule == "min":
@@ -53,10 +57,11 @@ def pair_cap(rule) -> float:
                      f"c min(r_i, r_j))); got {rule!r}")
 
 
-def pair_radius(ri, rj, rule="min"):
-    """R_ij of radii ``ri``, ``rj`` (broadcast), symmetric: min(r_i, r_j) (``rule`` "min",
-    the default), max(r_i, r_j) ("max"), or the larger radius capped at c times the
-    smaller, min(max(r_i, r_j), c min(r_i, r_j)) (a number c >= 1; :func:`pair_cap`)."""
+def pair_radius(ri, rj, rule=PAIR_RADIUS):
+    """R_ij of radii ``ri``, ``rj`` (broadcast), symmetric: min(r_i, r_j) (``rule`` "min"),
+    max(r_i, r_j) ("max"), or the larger radius capped at c times the smaller,
+    min(max(r_i, r_j), c min(r_i, r_j)) (a number c >= 1; :func:`pair_cap`; the default
+    PAIR_RADIUS = 2)."""
     c = pair_cap(rule)
     if c == 1.0:
         return jnp.minimum(ri, rj)
@@ -130,8 +135,8 @@ def offsets(x, i_rows, j, box=None):
     return d if box is None else minimum_image(d, box)
 
 
-def compact(x, radius, cand, K: int, box=None, rule: str | float = "min") -> Pairs:
-    """Pairs within R_ij = min(r_i, r_j) (``rule`` "max" or a cap c: :func:`pair_radius`)
+def compact(x, radius, cand, K: int, box=None, rule: str | float = PAIR_RADIUS) -> Pairs:
+    """Pairs within R_ij (:func:`pair_radius` of ``rule``)
     among the candidates ``cand``: an (N, M) index array (padding N) or
     :class:`lpjax.neighbours.Candidates` (cell list and wide part)."""
     band = None
@@ -171,7 +176,7 @@ def prefix_count(keep):
     return running.T
 
 
-def refresh(p: Pairs, x, radius, box=None, rule: str | float = "min") -> Pairs:
+def refresh(p: Pairs, x, radius, box=None, rule: str | float = PAIR_RADIUS) -> Pairs:
     """The same pairs at new positions and radii: offsets and weights recomputed, a pair
     now beyond R_ij (:func:`pair_radius` of ``rule``) keeping its slot with weight 0. The step finds its
     pairs once (:func:`compact` within STEP_SLACK R_ij) and every sweep refreshes them at
@@ -186,7 +191,7 @@ def refresh(p: Pairs, x, radius, box=None, rule: str | float = "min") -> Pairs:
     return p._replace(d=d, w=jnp.where(p.mask, wendland(dist / R), 0.0))
 
 
-def all_pairs(x, radius, box=None, rule: str | float = "min") -> Pairs:
+def all_pairs(x, radius, box=None, rule: str | float = PAIR_RADIUS) -> Pairs:
     """The exact O(N^2) twin of :func:`compact`, for tests: every particle a candidate."""
     N = x.shape[0]
     cand = jnp.broadcast_to(jnp.arange(N)[None, :], (N, N))

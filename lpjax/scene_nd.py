@@ -27,7 +27,9 @@ scene declares::
     numerics:   order, cfl, limiter, precision, chunk, closure, kappa (search radius in
                 local spacings; null: 2.5, lpjax.pairs.KAPPA), dissipation ("axis" or
                 "normal", lpjax.sweep.normal_jump), jump_ratio (the closure leaves out
-                particles across a larger pressure ratio, lpjax.sweep.jump; .inf: none)
+                particles across a larger pressure ratio, lpjax.sweep.jump; .inf: none),
+                pair_radius ("min", "max" or a cap c >= 1, lpjax.pairs.pair_radius;
+                null: 2, lpjax.pairs.PAIR_RADIUS)
     output:     dir, name, snapshots, plot, progress
 
 Unknown keys are refused, naming the key and the valid ones. :func:`run_case` writes, in
@@ -114,6 +116,7 @@ SCHEMA = {
         "kappa": None,  # null: lpjax.pairs.KAPPA (2.5 in 2D)
         "dissipation": Choice("axis", "normal"),  # lpjax.sweep.normal_jump
         "jump_ratio": JUMP_RATIO,  # lpjax.sweep.jump; .inf closes the areas everywhere
+        "pair_radius": None,  # null: lpjax.pairs.PAIR_RADIUS (a cap of 2); "min", "max" or a cap c >= 1
     },
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }
@@ -252,9 +255,18 @@ def check_numerics_and_output(out: Mapping) -> None:
     from .pairs import check_kappa
     try:
         check_kappa(out["numerics"]["kappa"])
+        pair_radius(out["numerics"])
     except ValueError as exc:
         raise ConfigError(f"numerics.{exc}") from None
     _check_output(out["output"])
+
+
+def pair_radius(numerics: Mapping):
+    """The pair radius rule of a scene's ``numerics`` (lpjax.pairs.pair_radius), checked:
+    its ``pair_radius``, or lpjax.pairs.PAIR_RADIUS where that is null."""
+    from .pairs import PAIR_RADIUS, check_pair_radius
+    rule = numerics.get("pair_radius")
+    return check_pair_radius(PAIR_RADIUS if rule is None else rule)
 
 
 def _jet(cfg) -> bool:
@@ -414,7 +426,7 @@ def run_scene(cfg: Mapping, problem, *, diagnostic, frame, history_plot, history
         result = solver_nd.run(problem, s["t_end"], order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"],
                                chunk=nm["chunk"], closure=nm["closure"], kappa=nm["kappa"],
                                dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"],
-                               output_times=schedule[1:-1],
+                               pair_radius=pair_radius(nm), output_times=schedule[1:-1],
                                on_output=lambda st, t, step: write(next(pending), st, t, step),
                                progress=out["progress"])  # on_output at every time, t_end too
     finally:

@@ -53,9 +53,10 @@ KERNEL_INTEGRAL = {2: 2.0 * math.pi / 14.0, 3: 4.0 * math.pi / 42.0}
 def kernel_volume(pairs: Pairs, x, volume, kappa: float | None = None, box=None):
     """Vol_i = R_i^d I_d / (1 + sum_j W(|x_j - x_i| / R_i)) over ``pairs`` refreshed at ``x``,
     R_i = STEP_SLACK r_i, (N,), and the refreshed pairs. The step's pairs lie within
-    STEP_SLACK min(r_i, r_j), so a neighbour with a smaller radius than i's that lies
-    beyond its own is not counted (a particle just ahead of a shock misses some of the
-    compressed ones behind it, and its volume comes out large)."""
+    STEP_SLACK R_ij (:func:`lpjax.pairs.pair_radius`); under min(r_i, r_j) a neighbour
+    with a smaller radius than i's that lies beyond its own is not counted (a particle
+    just ahead of a shock misses some of the compressed ones behind it, and its volume
+    comes out large)."""
     dim = x.shape[1]
     r = search_radius(volume, dim, kappa, box=box) * STEP_SLACK
     p = refresh(pairs, x, r, box)

@@ -29,7 +29,7 @@ import numpy as np
 from . import compiler, neighbours, sweep
 from .errors import NonFiniteStateError, NonPhysicalStateError
 from .geometry import CLOSURE_ITERS
-from .pairs import STEP_SLACK, check_kappa, check_pair_radius, compact, pair_cap, search_radius, step_reach
+from .pairs import PAIR_RADIUS, STEP_SLACK, check_kappa, check_pair_radius, compact, pair_cap, search_radius, step_reach
 from .solver import _finish_tol, check_numerics, conservation_report, normalize_limiter, progress_bar
 from .state import Particles, totals
 
@@ -168,26 +168,30 @@ class ResultND:
 
 
 WIDE_RATIO = 2.0  # radii above this times the 90th percentile make their particles "wide"
-WIDE_SHARE = 16  # with a pair radius above min(r_i, r_j): at most N / WIDE_SHARE wide particles
+WIDE_SHARE = 16  # with a pair radius above min(r_i, r_j): the cutoff shrunk for at most N / WIDE_SHARE wide
 
 
 def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Headroom(), kappa=None,
-              pair_radius="min"):
+              pair_radius=PAIR_RADIUS):
     """A neighbour set and pair capacity K for ``state``, with the head room ``headroom``.
 
     The cutoff covers the pair reach of every particle but the wide ones (lpjax.neighbours):
-    STEP_SLACK times the largest R_ij a particle can have, r_i under the default
-    min(r_i, r_j), min(c r_i, max_j r_j) under a pair radius capped at c
-    (:func:`lpjax.pairs.pair_radius`). Wide are those whose reach the cutoff does not
+    STEP_SLACK times the largest R_ij a particle can have, r_i under min(r_i, r_j),
+    min(c r_i, max_j r_j) under a pair radius capped at c (:func:`lpjax.pairs.pair_radius`;
+    the default cap is 2). Wide are those whose reach the cutoff does not
     cover: the cutoff is WIDE_RATIO times the 90th percentile of the radii when the
     largest radius is above that, and no more than a periodic box of three cells allows.
     Their number is rounded up to a power of two (the shapes, and so the compiled chunk,
     survive small changes). A wide particle's row holds every other wide particle beyond
     the cutoff: a pair beyond it joins two wide particles, so the set is complete.
 
-    With a pair radius above the smaller one a wide particle pairs with many (every one,
-    under "max"), and more particles are wide: the cutoff is shrunk only when at most
-    N / WIDE_SHARE particles become wide, and a periodic box that forces more raises.
+    With a pair radius above the smaller one more particles are wide (those whose capped
+    reach the shrunk cutoff misses), and under "max" a wide particle pairs with every one
+    within its radius: the cutoff is shrunk only when at most N / WIDE_SHARE particles
+    become wide. A periodic box too narrow for three cells of the cutoff makes every
+    particle it does not cover wide, whatever the rule (a strip a few rows high: all of
+    them; B is then N rounded up, and the candidates N + M a row); above min(r_i, r_j),
+    where that is more than N / WIDE_SHARE, with a quarter of the head room.
     """
     cap = pair_cap(pair_radius)
     r = np.asarray(search_radius(state.volume, state.dim, kappa, box=box))
@@ -206,19 +210,12 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
     # taken from, so that particles at the largest radius are not wide by a rounding error
     # (which once made every particle of a uniform lattice wide: B = N extra candidates).
     wide = np.flatnonzero(pair_reach > cutoff)
-    if wide.size > limit:  # only above min(r_i, r_j), in a periodic box: try with a quarter of the head room
+    if wide.size > limit:  # above min(r_i, r_j), where a periodic box forces more: a quarter of the head room
         # (a quarter, not none: the set reallocated from the same state after a radius outgrew
-        # it must differ, and it does, since the margin grows at each reallocation)
+        # it must differ, and it does, since the margin grows at each reallocation). What the
+        # box still does not cover stays wide (a strip a few rows high: every particle).
         room_left = 1.0 + 0.25 * (headroom.margin - 1.0)
         wide = np.flatnonzero(room_left * STEP_SLACK * _pair_reach(r, cap, np) > cutoff)
-        if wide.size > limit:
-            i = int(wide[np.argmax(r[wide])])
-            where = f" in a box of {min(box):.4g}" if box else ""
-            raise ValueError(f"pair_radius={pair_radius!r} needs the cell list to cover every particle's pair "
-                             f"radius, and {wide.size} particles reach beyond what the periodic box allows (a third "
-                             f"of its side, less the skin; at most {limit} may): particle {i} has radius "
-                             f"{float(r[i]):.4g}{where}. Use pair_radius='min' (the default), "
-                             f"a smaller cap or a larger box")
     B = 0 if wide.size == 0 else 1 << int(math.ceil(math.log2(max(wide.size, 8))))
     nset = neighbours.allocate(state.x, cutoff, skin=skin, box=box, periodic=box is not None,
                                wide=wide, wide_capacity=B, capacity_multiplier=headroom.capacity,
@@ -231,7 +228,7 @@ def _allocate(state: Particles, box, K=None, skin=0.25, headroom: Headroom = Hea
 
 
 @functools.partial(jax.jit, static_argnums=(3, 4))
-def _most_pairs(x, radius, cand, box, pair_radius="min"):
+def _most_pairs(x, radius, cand, box, pair_radius=PAIR_RADIUS):
     """The largest pair count among all of ``cand``'s candidates (:func:`compact` with K = M),
     as one compiled program: dispatched eagerly, its operations were each compiled on their
     own at every allocation with new shapes (more than 10 s of a small 2D run's compile
@@ -249,7 +246,7 @@ def _pair_reach(r, cap, xp=jnp):
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO,
-              shock_volume=None, pair_radius="min"):
+              shock_volume=None, pair_radius=PAIR_RADIUS):
     cap = pair_cap(pair_radius)
 
     @compiler.jit
@@ -329,7 +326,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
         volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
         jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None,
-        pair_radius: str | float = "min") -> ResultND:
+        pair_radius: str | float = PAIR_RADIUS) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -360,14 +357,14 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     :mod:`lpjax.adjoint`): Noh's post-shock density comes to within 5% of 16, and a Sedov
     blast keeps most of its energy inside the shock, but 2D Sod's error grows by 8 to
     18% (docs/verification.md, "The volume at a shock"). Not with solid walls.
-    ``pair_radius``: R_ij of the pairs, |d_ij| < R_ij: "min" (the default) or "max" of
-    r_i, r_j, or a number c >= 1, the larger radius capped at c times the smaller
-    (:func:`lpjax.pairs.pair_radius`). An option under study, for the forward run only:
-    behind a shock the compressed particles keep their pairs with the cold gas ahead,
-    which the smaller radius drops (docs/verification.md, "The pair radius at a shock").
-    Above the smaller radius a particle with a large radius (the hot centre of a blast)
-    pairs with many (every one within its radius, under "max"), so the cell list covers
-    more, and in a periodic box too small for it the run raises.
+    ``pair_radius``: R_ij of the pairs, |d_ij| < R_ij: "min" or "max" of r_i, r_j, or a
+    number c >= 1, the larger radius capped at c times the smaller
+    (:func:`lpjax.pairs.pair_radius`); the default ``pairs.PAIR_RADIUS``, 2. Behind a
+    shock the compressed particles keep their pairs with the cold gas ahead, which the
+    smaller radius drops (docs/verification.md, "The pair radius at a shock"). Above the
+    smaller radius a particle with a large radius (the hot centre of a blast) pairs with
+    many (every one within its radius, under "max"), so the cell list covers more, and in
+    a periodic box too small for three cells of that more particles are wide.
     """
     sweep.check_dissipation(dissipation)
     shock_volume = sweep.check_shock_volume(shock_volume)

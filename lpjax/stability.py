@@ -285,13 +285,16 @@ def _acoustic_error(res, prob):
 def _cases_nd() -> list:
     from . import problems_nd
     out = []
-    periods = 8.0 / np.sqrt(1.4)  # eight periods of the unit-wavelength wave, c0 = sqrt(1.4)
-    for label, upwind in (("acoustic-2d", True), ("central-2d", False)):
-        out.append(Extreme(label, "acoustic wave (amplitude 1e-3), 16^2 periodic, eight periods"
-                           + ("" if upwind else ", central GFD fluxes without upwinding"),
+    period = 1.0 / np.sqrt(1.4)  # of the unit-wavelength wave, c0 = sqrt(1.4)
+    # Central: twelve periods. It blows up in the sixth or seventh (t = 4.7 with pairs within
+    # the smaller radius, 5.8 with the default cap of 2), too near the end of eight to be
+    # sure to stop within them under another compilation's rounding (docs/stability.md).
+    for label, upwind, periods in (("acoustic-2d", True, 8), ("central-2d", False, 12)):
+        out.append(Extreme(label, "acoustic wave (amplitude 1e-3), 16^2 periodic, "
+                           + ("eight periods" if upwind else "twelve periods, central GFD fluxes without upwinding"),
                            build=lambda n, p, s: problems_nd.acoustic_wave_2d(n, amplitude=1e-3, precision=p),
-                           t_end=periods, error=_acoustic_error, measure="mean |u_n / (c0 a) - exact|", bar=0.3,
-                           methods=("lp2",), dim=2, n=16, options={} if upwind else {"upwind": False},
+                           t_end=periods * period, error=_acoustic_error, measure="mean |u_n / (c0 a) - exact|",
+                           bar=0.3, methods=("lp2",), dim=2, n=16, options={} if upwind else {"upwind": False},
                            expect="ok" if upwind else "stopped",
                            why="the seminar: an accurate central GFD scheme without upwinding blows up; "
                                "the LP upwind scheme stays stable. The blow-up must be stopped, not returned"))

@@ -62,7 +62,7 @@ from .geometry import (CLOSURE_ITERS, Geometry, build, close, close_exact, compo
 from .eos import safe_sqrt
 from .limiter import LIMITERS, SMOOTH_THRESHOLD, blend_factor
 from .materials import same_material
-from .pairs import STEP_SLACK, Pairs, compact, refresh, search_radius
+from .pairs import PAIR_RADIUS, STEP_SLACK, Pairs, compact, refresh, search_radius
 from .scheme1d import admissible
 from .shock_volume import project as project_shock_volume
 from .state import Particles
@@ -274,7 +274,7 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
-          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str | float = "min"):
+          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str | float = PAIR_RADIUS):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
     ``jump_ratio``: the pressure ratio across a pair above which the closure leaves a
@@ -286,7 +286,8 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     ``walls``: solid walls (:class:`lpjax.walls.Walls`), whose ghosts are mirror images.
     ``kappa``: search radius in local spacings (:func:`lpjax.pairs.search_radius`; None:
     the default ``KAPPA`` of the dimension). ``pair_radius``: R_ij of the pairs, "min" or
-    "max" of r_i, r_j, or a cap c (:func:`lpjax.pairs.pair_radius`)."""
+    "max" of r_i, r_j, or a cap c (:func:`lpjax.pairs.pair_radius`; the default
+    ``pairs.PAIR_RADIUS``, 2)."""
     N, dim = state.x.shape
     ua = component(state.u, axis)
     xa = component(state.x, axis)
@@ -419,7 +420,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
          kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
-         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str | float = "min"):
+         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str | float = PAIR_RADIUS):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
@@ -486,9 +487,9 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
 
 
 def step_pairs(state: Particles, cand, K: int, box=None, kappa: float | None = None,
-               pair_radius: str | float = "min") -> Pairs:
-    """The step's pair set: the pairs within STEP_SLACK R_ij, R_ij = min(r_i, r_j) (or as
-    ``pair_radius`` says, :func:`lpjax.pairs.pair_radius`), among the candidates
+               pair_radius: str | float = PAIR_RADIUS) -> Pairs:
+    """The step's pair set: the pairs within STEP_SLACK R_ij (:func:`lpjax.pairs.pair_radius`
+    of ``pair_radius``; the default min(max(r_i, r_j), 2 min(r_i, r_j))), among the candidates
     (:func:`lpjax.pairs.compact`), at the positions the step starts from. Every sweep of
     the step refreshes it (:func:`lpjax.pairs.refresh`)."""
     return compact(state.x, search_radius(state.volume, state.dim, kappa, box=box) * STEP_SLACK, cand, K, box,
@@ -503,7 +504,7 @@ def dt_ratios(state: Particles, eos, pairs: Pairs, box=None, kappa: float | None
     step's pairs (:func:`step_pairs`) within r_i (the 1D rule of
     :func:`lpjax.scheme1d.stable_dt` in each direction). Those are the particles i exchanges
     fluxes with; a candidate of the neighbour list that is not a pair (beyond
-    STEP_SLACK min(r_i, r_j)) does not enter. Reading the K pair slots, not the list's M
+    STEP_SLACK R_ij) does not enter. Reading the K pair slots, not the list's M
     candidates, makes it a third as dear (docs/performance.md)."""
     dim = state.dim
     vol = state.volume

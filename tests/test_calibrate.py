@@ -61,14 +61,16 @@ def test_rollout_reproduces_the_forward_run(model):
         calibrate.row_jacobian(model, TRUE, INTENSITY.max(), outputs=(2,))
 
 
-def test_the_scenes_jump_ratio_reaches_the_differentiated_step(model):
-    """A scene's numerics.jump_ratio is the differentiated run's too: the plan carries it,
-    and the rollout lands on the forward run made with it (and not on the default's), so a
-    calibration fits the scheme the scene runs. A ratio not above 1 is refused."""
-    cfg = load_case("configs/powder-trough.yaml", ["scene.n=8", f"scene.t_end={T_END}", "numerics.jump_ratio=.inf"])
+def test_the_scenes_jump_ratio_and_pair_radius_reach_the_differentiated_step(model):
+    """A scene's numerics.jump_ratio and numerics.pair_radius are the differentiated run's
+    too: the plan carries them, and the rollout lands on the forward run made with them
+    (and not on the defaults'), so a calibration fits the scheme the scene runs. A ratio
+    not above 1 and a cap below 1 are refused."""
+    cfg = load_case("configs/powder-trough.yaml", ["scene.n=8", f"scene.t_end={T_END}", "numerics.jump_ratio=.inf",
+                                                   "numerics.pair_radius=min"])
     m = calibrate.SplashModel(cfg)
     plan, fwd = m.make_plan(TRUE, [INTENSITY.max()])
-    assert plan.jump_ratio == float("inf")
+    assert plan.jump_ratio == float("inf") and plan.pair_radius == "min" and model.plan.pair_radius == 2.0
     prob = m.problem_at(TRUE, INTENSITY.max())
     out, status = compiler.jit(lambda s, e: adjoint.rollout(s, e, plan))(prob.state, prob.eos)
     adjoint.check(status)
@@ -78,6 +80,8 @@ def test_the_scenes_jump_ratio_reaches_the_differentiated_step(model):
     assert abs(v - v_default) > 1e-6 * abs(v_default)  # the option changes the run, so the check can fail
     with pytest.raises(ValueError, match="jump_ratio must be a number > 1"):
         adjoint.plan(prob, T_END, jump_ratio=1.0)
+    with pytest.raises(ValueError, match="pair_radius must be 'min', 'max' or a number c >= 1"):
+        adjoint.plan(prob, T_END, pair_radius=0.5)
 
 
 def test_splash_gradient_matches_central_differences(model):

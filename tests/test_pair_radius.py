@@ -1,6 +1,6 @@
-"""The pair radius R_ij = max(r_i, r_j), or capped at c min(r_i, r_j), opt-in
-(``solver_nd.run(pair_radius="max" or c)``; lpjax.pairs.pair_radius; docs/verification.md,
-"The pair radius at a shock")."""
+"""The pair radius R_ij = max(r_i, r_j), or capped at c min(r_i, r_j) (the default c = 2,
+lpjax.pairs.PAIR_RADIUS), against min(r_i, r_j) (``solver_nd.run(pair_radius=...)``;
+lpjax.pairs.pair_radius; docs/verification.md, "The pair radius at a shock")."""
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -127,10 +127,12 @@ def test_the_larger_radius_keeps_vacuum_ghosts_out_of_a_compressed_gas():
     assert not np.any(ghosts["max"])
 
 
-def test_max_run_conserves_and_refuses_wide_particles_in_a_periodic_box():
+def test_max_run_conserves_and_a_narrow_periodic_box_makes_its_particles_wide():
     """A short run of the contact with the larger radius conserves mass, momentum and
-    energy to round-off; in a periodic box where the coarse particles' radii outgrow what
-    three cells allow, it refuses, naming the particle, instead of missing pairs."""
+    energy to round-off. In a periodic box where the coarse particles' radii outgrow what
+    three cells allow, those particles are wide (every one under "max", whose pair reach is
+    the largest radius everywhere), and the cell list with the wide part
+    finds exactly the pairs a plain loop over minimum images finds (nothing missed)."""
     prob, _ = _contact()
     res = solver_nd.run(prob, 0.2, pair_radius="max", chunk=8)
     c = res.conservation
@@ -138,8 +140,21 @@ def test_max_run_conserves_and_refuses_wide_particles_in_a_periodic_box():
     assert c["mass_rel_change"] == 0.0 and abs(c["energy_rel_drift"]) < 1e-13
     assert abs(c["momentum_x_rel_drift"]) < 1e-13 and abs(c["momentum_y_rel_drift"]) < 1e-13
     periodic, _ = _contact(periodic=True)
-    with pytest.raises(ValueError, match="pair_radius='max' needs the cell list to cover every particle's pair radius"):
-        solver_nd.run(periodic, 0.01, pair_radius="max")
+    st, box = periodic.state, periodic.box
+    r = search_radius(st.volume, 2, box=box) * STEP_SLACK
+    for rule in ("max", 2.0):
+        nset, K = solver_nd._allocate(st, box, pair_radius=rule)
+        coarse, wide = np.asarray(st.x[:, 0]) > 0.5, np.asarray(nset.is_wide)
+        assert np.array_equal(wide, coarse) if rule == 2.0 else wide.all()  # under max every pair reach is the coarse
+        got = _pair_set(compact(st.x, r, neighbours.candidates(nset), K, box, rule))
+        x, rr = np.asarray(st.x), np.asarray(r)
+        want = set()
+        for i in range(len(x)):
+            d = x - x[i]
+            d -= np.round(d)  # minimum image in the unit box
+            R = np.asarray(pair_radius(jnp.asarray(rr[i]), jnp.asarray(rr), rule))
+            want |= {(i, int(j)) for j in np.flatnonzero((np.linalg.norm(d, axis=1) < R) & (np.arange(len(x)) != i))}
+        assert got == want
 
 
 def test_capped_run_with_wide_particles_conserves():

@@ -142,8 +142,8 @@ def test_cell_list_pairs_are_symmetric_so_the_closure_pullback_may_gather(dim, p
     box = (1.0,) * dim if periodic else None
     r = search_radius(vol, dim, box=box) * STEP_SLACK
     ns = neighbours.allocate(x, r, box=1.0 if periodic else None, periodic=periodic)
-    p = compact(x, r, neighbours.candidates(ns), 64, box)
-    assert int(jnp.max(p.count)) <= 64
+    p = compact(x, r, neighbours.candidates(ns), 96, box)
+    assert int(jnp.max(p.count)) <= 96
     j, m, w = np.asarray(p.j), np.asarray(p.mask), np.asarray(jnp.where(p.mask, p.w, 0.0))
     assert m.sum() > 8 * len(x)
     for i, k in zip(*np.nonzero(m)):

@@ -54,6 +54,8 @@ def test_relative_beam_table_is_found_beside_the_scene(tmp_path, monkeypatch):
     ("gravity=-1", "gravity"),
     ("scene.n=4", "scene.n must be >= 8"),
     ("numerics.kappa=1", "numerics.kappa"),
+    ("numerics.pair_radius=0.5", r"numerics.pair_radius must be 'min', 'max' or a number c >= 1.*got 0.5"),
+    ("numerics.pair_radius=mean", "numerics.pair_radius must be 'min', 'max' or a number c >= 1"),
     ("numerics.dissipation=roe", "'numerics.dissipation': invalid value 'roe'; valid choices: axis, normal"),
 ])
 def test_bad_scene_is_refused_naming_the_key(override, match):

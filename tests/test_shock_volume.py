@@ -11,7 +11,8 @@ from lpjax.walls import Walls
 
 def _plain_kernel_volume(x, vol, box):
     """The number-density volume by a plain all-pairs loop over minimum images: the pairs
-    within STEP_SLACK min(r_i, r_j), each weighted by W(|d| / (STEP_SLACK r_i))."""
+    within STEP_SLACK R_ij (the default pair radius, min(max(r_i, r_j), 2 min(r_i, r_j))),
+    each weighted by W(|d| / (STEP_SLACK r_i)), which is 0 beyond STEP_SLACK r_i."""
     N, dim = x.shape
     r = np.asarray(search_radius(jnp.asarray(vol), dim, None, box=box)) * STEP_SLACK
     out = np.empty(N)
@@ -19,7 +20,8 @@ def _plain_kernel_volume(x, vol, box):
         d = x - x[i]
         d -= np.asarray(box) * np.round(d / np.asarray(box))
         dist = np.linalg.norm(d, axis=1)
-        q = (dist / r[i])[(dist < np.minimum(r[i], r)) & (np.arange(N) != i)]
+        R = np.minimum(np.maximum(r[i], r), 2.0 * np.minimum(r[i], r))
+        q = (dist / r[i])[(dist < np.minimum(r[i], R)) & (np.arange(N) != i)]
         total = 1.0 + np.sum((1 - q) ** 4 * (1 + 4 * q))
         out[i] = r[i] ** dim * shock_volume.KERNEL_INTEGRAL[dim] / total
     return out
@@ -52,12 +54,13 @@ def test_kernel_volume_is_the_lattice_volume_and_its_plain_twin(dim, n, lattice_
 def test_noh_post_shock_density_with_the_shock_volume():
     """Noh 2D at 24 per unit length, t = 0.6: with the volume projected onto the
     configuration at the shock, the median density on 0.08 < r < 0.16 is within 5% of the
-    exact 16 (15.54 measured with a ratio of 3; the default scheme gives 9.18,
-    docs/verification.md), and mass and energy stay conserved (the projection keeps e and
-    changes only V and P). The disk is cut at r = 0.875, a subset of the same lattice: the
-    gas that reaches the shock by t = 0.6 starts inside r = 0.8, and the cold surface's
-    rarefaction moves at 1e-3; the full disk gives 15.5424, this 15.5410, in the same 215
-    steps, in two thirds of the time."""
+    exact 16 (16.59, +3.7%, with a ratio of 3 and the default pair radius, 213 steps; under
+    min(r_i, r_j) 15.54, where the projection off gives 9.18, docs/verification.md), and
+    mass and energy stay conserved (the projection keeps e and changes only V and P). The
+    disk is cut at r = 0.875, a subset of the same lattice: the gas that reaches the shock
+    by t = 0.6 starts inside r = 0.8, and the cold surface's rarefaction moves at 1e-3;
+    under min the full disk gave 15.5424, this 15.5410, in the same 215 steps, in two
+    thirds of the time."""
     from lpjax.verify_nd import noh_post_shock_density
 
     prob = problems_nd.noh(24, dim=2, radius=0.875)

@@ -8,7 +8,7 @@ import pytest
 from lpjax import neighbours, problems_nd, solver_nd, sweep
 from lpjax.errors import NonFiniteStateError, NonPhysicalStateError
 from lpjax.geometry import build, close, close_exact, ghost_area, pair_area, sector_directions
-from lpjax.pairs import all_pairs, compact, prefix_count, search_radius
+from lpjax.pairs import PAIR_RADIUS, all_pairs, compact, prefix_count, search_radius
 
 
 def _lattice_pairs(n=12, jitter=0.0, dim=2, seed=0):
@@ -80,7 +80,9 @@ def test_prefix_count_is_the_running_sum_and_compact_keeps_the_candidate_order()
 def test_wide_particles_pairs_equal_all_pairs(periodic):
     """A blast-like cluster with radii 4.5 times the rest: the cell list covers only the
     others, the wide part finds the cluster's long pairs; together they are the all-pairs
-    set, each pair once, in every row (lpjax.neighbours, "wide")."""
+    set, each pair once, in every row (lpjax.neighbours, "wide"). Pairs within the smaller
+    radius, for which these wide particles are complete (a larger pair radius makes more
+    particles wide: solver_nd._allocate, tests/test_pair_radius.py)."""
     x, vol, r, box = _lattice_pairs(n=20, jitter=0.3)
     box = box if periodic else None
     centre = np.linalg.norm(np.asarray(x) - 0.5, axis=1) < 0.12
@@ -90,8 +92,8 @@ def test_wide_particles_pairs_equal_all_pairs(periodic):
     nset = neighbours.allocate(x, cutoff, box=box, periodic=periodic, wide=wide, wide_capacity=64)
     cand = neighbours.candidates(nset)
     assert cand.band == nset.cutoff and cand.idx.shape[1] == nset.idx.shape[1] + 64
-    fast = compact(x, r, cand, 256, box)
-    slow = all_pairs(x, r, box)
+    fast = compact(x, r, cand, 256, box, "min")
+    slow = all_pairs(x, r, box, "min")
     long_pairs = 0
     for i in range(x.shape[0]):
         a = np.asarray(fast.j[i])[np.asarray(fast.mask[i])].tolist()
@@ -124,11 +126,13 @@ def test_allocation_lists_as_wide_only_the_radii_the_cutoff_leaves_out():
     assert STEP_SLACK * r[~centre].max() <= nset.cutoff
 
 
-def test_stable_dt_over_the_step_pairs_equals_a_loop_over_all_particles():
+@pytest.mark.parametrize("rule", ["min", PAIR_RADIUS])
+def test_stable_dt_over_the_step_pairs_equals_a_loop_over_all_particles(rule):
     """sweep.stable_dt reads the step's pair slots (sweep.step_pairs); its exact twin loops
     over every particle pair: i's partners are the j with |d| < r_i and |d| <
-    STEP_SLACK min(r_i, r_j). Jittered positions, a hot cluster with twice the radii
-    (so the two conditions differ), random velocities."""
+    STEP_SLACK R_ij (pairs.pair_radius of ``rule``: min(r_i, r_j), or the default cap of
+    2). Jittered positions, a hot cluster with twice the radii (so that under "min" the
+    two conditions differ), random velocities."""
     from lpjax.eos import PolytropicGas
     from lpjax.pairs import STEP_SLACK
     rng = np.random.default_rng(3)
@@ -139,19 +143,23 @@ def test_stable_dt_over_the_step_pairs_equals_a_loop_over_all_particles():
     P = rng.uniform(0.5, 2.0, len(V))
     eos = PolytropicGas(1.4)
     st = problems_nd.make_state(xn, 1.0 / V, u, P, V, "float64", eos)
-    nset, K = solver_nd._allocate(st, box)
-    dt = float(sweep.stable_dt(st, eos, sweep.step_pairs(st, neighbours.candidates(nset), K, box), 0.4, box))
+    nset, K = solver_nd._allocate(st, box, pair_radius=rule)
+    dt = float(sweep.stable_dt(st, eos, sweep.step_pairs(st, neighbours.candidates(nset), K, box, None, rule),
+                               0.4, box))
     rr = np.asarray(search_radius(st.volume, 2, box=box))
     d = xn[None, :, :] - xn[:, None, :]
     d -= np.round(d)  # minimum image in the unit box
     dist = np.linalg.norm(d, axis=-1)
-    near = (dist < rr[:, None]) & (dist < STEP_SLACK * np.minimum(rr[:, None], rr[None, :]))
+    small, large = np.minimum(rr[:, None], rr[None, :]), np.maximum(rr[:, None], rr[None, :])
+    R = small if rule == "min" else np.minimum(large, rule * small)
+    near = (dist < rr[:, None]) & (dist < STEP_SLACK * R)
     np.fill_diagonal(near, False)
     du = np.linalg.norm(u[None, :, :] - u[:, None, :], axis=-1)
     c = np.asarray(eos.sound_speed(st.P, st.V))
     h = np.asarray(st.volume) ** 0.5
     want = 0.4 * np.min(h / (c + np.max(np.where(near, du, 0.0), axis=1)))
-    assert np.any(near != ((dist < rr[:, None]) & ~np.eye(len(V), dtype=bool)))  # the radii differ
+    if rule == "min":
+        assert np.any(near != ((dist < rr[:, None]) & ~np.eye(len(V), dtype=bool)))  # the radii differ
     assert dt == pytest.approx(want, rel=1e-13)
 
 
@@ -236,8 +244,9 @@ def test_volume_closure_conserves_the_box_volume():
     """Two streams colliding in a periodic strip (problems_nd.stream_collision, 20 per
     unit length): with the volume equation's areas closed exactly (volume_closure) its
     u* - u_i form telescopes, so the particles' volumes keep filling the box exactly
-    (the flux areas alone leave +1.0% here), and the star density is 1.529 against the
-    exact 1.576 (1.486 without; docs/verification.md)."""
+    (the flux areas alone leave -1.4% here), and the star density is 1.524 against the
+    exact 1.576 (1.538 without; under min(r_i, r_j) 1.529, +1.0% and 1.486;
+    docs/verification.md)."""
     prob = problems_nd.stream_collision(20, rows=8)
     res = solver_nd.run(prob, 0.15, volume_closure=50)
     vol = float(jnp.sum(res.state.volume))
@@ -249,23 +258,30 @@ def test_volume_closure_conserves_the_box_volume():
 
 
 def test_closing_the_areas_at_the_jumps_too_gets_the_collision_star_state():
-    """The same collision with jump_ratio=inf: the closure leaves out no particle, the
-    shocked ones included, so the volume equation's areas close there too. The star
-    density comes to 1.580 against the exact 1.576, where the default (jump_ratio 1.5)
-    gives 1.486; the total volume is within 2% of the box's (the 20 Jacobi sweeps close
-    the areas approximately). On Sedov the same option keeps the volumes right, and on a
-    lattice along the sweep axes it stops the run (docs/verification.md, "sedov: the
-    front's shape")."""
+    """The same collision with jump_ratio=inf (pairs within the smaller radius, as it was
+    measured): the closure leaves out no particle, the shocked ones included, so the volume
+    equation's areas close there too. The star density comes to 1.580 against the exact
+    1.576, where jump_ratio 1.5 gives 1.486; the total volume is within 2% of the box's
+    (the 20 Jacobi sweeps close the areas approximately). On Sedov the same option keeps
+    the volumes right, and on a lattice along the sweep axes it stops the run
+    (docs/verification.md, "sedov: the front's shape"). The default pair radius (a cap of
+    2, pairs across the shock kept) brings the default jump ratio's deficit from -5.7% to
+    -2.4% (docs/verification.md, "The pair radius at a shock")."""
     prob = problems_nd.stream_collision(20, rows=8)
-    res = solver_nd.run(prob, 0.15, jump_ratio=float("inf"))
+    res = solver_nd.run(prob, 0.15, jump_ratio=float("inf"), pair_radius="min")
     x = np.asarray(res.state.x[:, 0])
     star = np.median(np.asarray(res.state.rho)[np.abs(x - 1.0) < 0.15])
     assert abs(star / 1.5759 - 1) < 0.01
     assert abs(float(jnp.sum(res.state.volume)) / (2.0 * 8 / 20) - 1) < 0.02
     assert abs(res.conservation["energy_rel_drift"]) < 1e-13
-    default = solver_nd.run(prob, 0.15)
-    star0 = np.median(np.asarray(default.state.rho)[np.abs(np.asarray(default.state.x[:, 0]) - 1.0) < 0.15])
-    assert star0 / 1.5759 - 1 < -0.05  # the default's known deficit (docs/verification.md)
+    errors = {}
+    for rule in ("min", PAIR_RADIUS):
+        run = solver_nd.run(prob, 0.15, pair_radius=rule)
+        xr = np.asarray(run.state.x[:, 0])
+        errors[rule] = np.median(np.asarray(run.state.rho)[np.abs(xr - 1.0) < 0.15]) / 1.5759 - 1
+        assert abs(run.conservation["energy_rel_drift"]) < 1e-13
+    assert errors["min"] < -0.05  # the smaller radius's known deficit (docs/verification.md)
+    assert -0.03 < errors[PAIR_RADIUS] < 0.0
 
 
 def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
@@ -378,10 +394,11 @@ def test_vacuum_disk_conserves_and_reallocates():
     assert abs(c["momentum_x_rel_drift"]) < 1e-13 and abs(c["momentum_y_rel_drift"]) < 1e-13
     assert res.diagnostics["max_surface_particles"] > 0
     assert res.diagnostics["reallocations"] >= 1
-    # every stop for a reallocation was a radius outgrowing the list's cutoff
-    assert res.diagnostics["reallocation_causes"] == {"list buffer": 0, "pair slots": 0,
-                                                      "search radius": res.diagnostics["reallocations"],
-                                                      "cell-list box": 0}
+    # the stops for a reallocation were radii outgrowing the list's cutoff, and pair slots
+    # outgrown as the surface particles' radii grew (pairs within twice the smaller radius)
+    causes = res.diagnostics["reallocation_causes"]
+    assert causes["search radius"] >= 1 and causes["list buffer"] == 0 and causes["cell-list box"] == 0
+    assert causes["search radius"] + causes["pair slots"] >= res.diagnostics["reallocations"]  # one or both, each time
     speed = np.linalg.norm(np.asarray(res.state.u), axis=1).max()
     assert 0.5 * np.sqrt(1.4) < speed < 2 * np.sqrt(1.4) / 0.4  # accelerating, below the escape speed
 
