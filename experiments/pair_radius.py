@@ -1,6 +1,7 @@
-"""The pair radius R_ij: min(r_i, r_j) (the default) against max(r_i, r_j) and the larger
-capped at c times the smaller (opt-in, ``solver_nd.run(pair_radius="max" or c)``;
-docs/verification.md, "The pair radius at a shock").
+"""The pair radius R_ij: min(r_i, r_j) (the default until 2026-12-24) against max(r_i, r_j)
+and the larger capped at c times the smaller (c = 2 the default since,
+``solver_nd.run(pair_radius="min", "max" or c)``; docs/verification.md, "The pair radius
+at a shock").
 
     python experiments/pair_radius.py            # Noh 24, Sod 2D 50, the stream collision, Yee 32/64,
                                                  # Sedov 41 and 61 (periodic), min and max
