@@ -150,7 +150,7 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False, pair_r
     n_sweeps = 3 if dim == 2 else 5
     step_s = wall / chunk
     return {
-        "dim": dim, "N": int(st.n), "order": order, "precision": precision, "K": K,
+        "dim": dim, "N": int(st.n), "order": order, "precision": precision, "pair_radius": rule, "K": K,
         "candidates_M": int(cand.shape[1]), "chunk": chunk, "repeats": repeats,
         "median_wall_s": wall, "walls_s": walls, "particle_steps_per_s": st.n * chunk / wall,
         "compile_s": first - wall, "allocate_s": alloc_s,
@@ -159,11 +159,6 @@ def run_one(dim, N, order, precision, chunk, repeats, xla_defaults=False, pair_r
         "step_s": step_s, "rebuild_s": t_rebuild, "chunks_that_rebuilt": rebuilt,
         "peak_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
-
-
-def pairs_default():
-    from lpjax.pairs import PAIR_RADIUS
-    return PAIR_RADIUS
 
 
 def neighbours_shift(ns):
@@ -178,16 +173,14 @@ def main(argv=None):
     ap.add_argument("--chunk", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--xla-defaults", action="store_true", help="compile with XLA's default options")
-    ap.add_argument("--pair-radius", default=None, metavar="min|max|C",
+    from lpjax.cli import _pair_radius_arg
+    ap.add_argument("--pair-radius", type=_pair_radius_arg, default=None, metavar="min|max|C",
                     help="the pair radius rule of --one (default lpjax.pairs.PAIR_RADIUS)")
     a = ap.parse_args(argv)
     if a.one:
         dim, N, order, prec = int(a.one[0]), int(a.one[1]), int(a.one[2]), a.one[3]
         chunk = a.chunk or (16 if N <= 20000 else 4)
-        rule = None if a.pair_radius is None else (a.pair_radius if a.pair_radius in ("min", "max")
-                                                   else float(a.pair_radius))
-        print(json.dumps({**run_one(dim, N, order, prec, chunk, a.repeats, a.xla_defaults, rule),
-                          "pair_radius": rule if rule is not None else pairs_default()}))
+        print(json.dumps(run_one(dim, N, order, prec, chunk, a.repeats, a.xla_defaults, a.pair_radius)))
         return 0
     sizes = (10_000,) if a.quick else (10_000, 100_000)
     rows = []

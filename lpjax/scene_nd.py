@@ -255,13 +255,13 @@ def check_numerics_and_output(out: Mapping) -> None:
     from .pairs import check_kappa
     try:
         check_kappa(out["numerics"]["kappa"])
-        pair_radius(out["numerics"])
+        pair_radius_rule(out["numerics"])
     except ValueError as exc:
         raise ConfigError(f"numerics.{exc}") from None
     _check_output(out["output"])
 
 
-def pair_radius(numerics: Mapping):
+def pair_radius_rule(numerics: Mapping):
     """The pair radius rule of a scene's ``numerics`` (lpjax.pairs.pair_radius), checked:
     its ``pair_radius``, or lpjax.pairs.PAIR_RADIUS where that is null."""
     from .pairs import PAIR_RADIUS, check_pair_radius
@@ -426,7 +426,7 @@ def run_scene(cfg: Mapping, problem, *, diagnostic, frame, history_plot, history
         result = solver_nd.run(problem, s["t_end"], order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"],
                                chunk=nm["chunk"], closure=nm["closure"], kappa=nm["kappa"],
                                dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"],
-                               pair_radius=pair_radius(nm), output_times=schedule[1:-1],
+                               pair_radius=pair_radius_rule(nm), output_times=schedule[1:-1],
                                on_output=lambda st, t, step: write(next(pending), st, t, step),
                                progress=out["progress"])  # on_output at every time, t_end too
     finally:

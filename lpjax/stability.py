@@ -286,9 +286,9 @@ def _cases_nd() -> list:
     from . import problems_nd
     out = []
     period = 1.0 / np.sqrt(1.4)  # of the unit-wavelength wave, c0 = sqrt(1.4)
-    # Central: twelve periods. It blows up in the sixth or seventh (t = 4.7 with pairs within
-    # the smaller radius, 5.8 with the default cap of 2), too near the end of eight to be
-    # sure to stop within them under another compilation's rounding (docs/stability.md).
+    # Central: twelve periods. It blows up in the sixth to eighth (t = 4.7 with pairs within
+    # the smaller radius, 5.8 to 6.4 with the default cap of 2), too near the end of eight to
+    # be sure to stop within them under another compilation's rounding (docs/stability.md).
     for label, upwind, periods in (("acoustic-2d", True, 8), ("central-2d", False, 12)):
         out.append(Extreme(label, "acoustic wave (amplitude 1e-3), 16^2 periodic, "
                            + ("eight periods" if upwind else "twelve periods, central GFD fluxes without upwinding"),
