@@ -58,8 +58,8 @@ def main():
         return jax.device_put(a, NamedSharding(mesh, PartitionSpec("p", *([None] * (a.ndim - 1)))))
 
     st2, cand2 = jax.tree.map(shard, st), jax.tree.map(shard, cand)
-    one = jax.jit(step, compiler_options=lpjax.compiler.options()).lower(st, cand, dt).compile()
-    two = jax.jit(step, compiler_options=lpjax.compiler.options()).lower(st2, cand2, dt).compile()
+    jitted = jax.jit(step, compiler_options=lpjax.compiler.options())
+    one, two = jitted.lower(st, cand, dt).compile(), jitted.lower(st2, cand2, dt).compile()
     x1, x2 = jax.block_until_ready(one(st, cand, dt)).x, jax.block_until_ready(two(st2, cand2, dt)).x
     t1, t2 = [], []
     for _ in range(args.rounds):
