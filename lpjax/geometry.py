@@ -293,9 +293,10 @@ def close(pairs: Pairs, A, fixed, iters: int = CLOSURE_ITERS):
     background pressure acting on it is noise that held the Yee vortex at first order.
     Why not everywhere: the residual is also the restoring force that keeps particles
     ordered behind a shock. Closing it there let particles clump behind the 2D Sod shock,
-    so the sweep fixes (lam = 0) every particle with a pair across a pressure jump
-    (:func:`lpjax.sweep.jump`). Each Jacobi sweep reaches one pair further, so ``iters``
-    bounds how far a correction spreads, and the default was chosen by measurement
+    so the sweep fixes (lam = 0) the particles at a pressure jump that are being
+    compressed or are only on its low side (:func:`lpjax.sweep.closure_fixed_at_jump`).
+    Each Jacobi sweep reaches one pair further, so ``iters`` bounds how far a correction
+    spreads, and the default was chosen by measurement
     (docs/method_nd.md, "Closure of the areas"). A fixed count is reverse-mode
     differentiable.
     """

@@ -210,10 +210,12 @@ def wall_reflection(n=40, *, rows=10, u0=1.0, rho0=1.0, P0=3.0, gamma=1.4, preci
 
 def stream_collision(n=40, *, rows=10, u0=1.0, rho0=1.0, P0=3.0, gamma=1.4, precision="float64"):
     """Two streams at +-u0 meeting in the periodic strip [0, 2) x [0, rows / n]: gas on
-    x < 1 moves right, on x > 1 left, so two planar shocks leave x = 1 (and x = 0). Each
-    is the reflection of wall_reflection: star state of the exact Riemann problem, rho*
-    1.576 and P* 5.73 for the defaults (docs/verification.md, "2D shocks: the volume
-    equation"). n particles per unit length."""
+    x < 1 moves right, on x > 1 left, so two planar shocks leave x = 1. Each is the
+    reflection of wall_reflection: star state of the exact Riemann problem, rho* 1.576 and
+    P* 5.73 for the defaults (docs/verification.md, "2D shocks: the volume equation"). At
+    x = 0 (= 2) the streams part: a double rarefaction, whose centre is at rest at rho
+    0.598 and P 1.46 for the defaults (docs/method_nd.md, "Which particles at a jump
+    leave the closure"). n particles per unit length."""
     n = _n(n)
     Ly = rows / n
     x, h = lattice((2 * n, rows), (0.0, 0.0), (2.0, Ly))

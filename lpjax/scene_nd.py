@@ -26,8 +26,9 @@ scene declares::
     gravity:    g (m/s^2); 0 builds a step without a gravity term
     numerics:   order, cfl, limiter, precision, chunk, closure, kappa (search radius in
                 local spacings; null: 2.5, lpjax.pairs.KAPPA), dissipation ("axis" or
-                "normal", lpjax.sweep.normal_jump), jump_ratio (the closure leaves out
-                particles across a larger pressure ratio, lpjax.sweep.jump; .inf: none),
+                "normal", lpjax.sweep.normal_jump), jump_ratio (particles across a larger
+                pressure ratio are at a jump, and the closure leaves out those compressed
+                or only on its low side, lpjax.sweep.closure_fixed_at_jump; .inf: none),
                 pair_radius ("min", "max" or a cap c >= 1, lpjax.pairs.pair_radius;
                 null: 2, lpjax.pairs.PAIR_RADIUS)
     output:     dir, name, snapshots, plot, progress

@@ -345,11 +345,13 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     (the default: the jump of the sweep's velocity component) or "normal" (only that
     component of the pair's normal velocity jump, :func:`lpjax.sweep.normal_jump`; an
     option under study: it brakes a vortex less, docs/verification.md, **gresho**).
-    ``jump_ratio``: the closure leaves out the particles with a pair across a larger
-    pressure ratio (:func:`lpjax.sweep.jump`; default ``sweep.JUMP_RATIO``, 1.5); inf
-    closes the areas everywhere. An option under study: on a Sedov blast it keeps the
-    volumes and the front right, but on a lattice along the sweep axes it stops the run,
-    and 2D Sod's error doubles (docs/verification.md, "sedov: the front's shape").
+    ``jump_ratio``: a particle with a pair across a larger pressure ratio is at a jump
+    (:func:`lpjax.sweep.jump`; default ``sweep.JUMP_RATIO``, 1.5), and the closure leaves
+    out those at a jump that are being compressed or are only on its low side
+    (:func:`lpjax.sweep.closure_fixed_at_jump`); inf closes the areas everywhere. An
+    option under study: on a Sedov blast it keeps the volumes and the front right, but on
+    a lattice along the sweep axes it stops the run, and 2D Sod's error doubles
+    (docs/verification.md, "sedov: the front's shape").
     ``shock_volume``: None (the default), or a pressure ratio: each step ends by
     projecting the specific volume onto the particle configuration at the particles with a
     pair across a larger pressure ratio (:mod:`lpjax.shock_volume`; 3 is the value

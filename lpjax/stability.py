@@ -286,12 +286,14 @@ def _cases_nd() -> list:
     from . import problems_nd
     out = []
     period = 1.0 / np.sqrt(1.4)  # of the unit-wavelength wave, c0 = sqrt(1.4)
-    # Central: twelve periods. It blows up in the sixth to eighth (t = 4.7 with pairs within
-    # the smaller radius, 5.8 to 6.4 with the default cap of 2), too near the end of eight to
-    # be sure to stop within them under another compilation's rounding (docs/stability.md).
-    for label, upwind, periods in (("acoustic-2d", True, 8), ("central-2d", False, 12)):
+    # Central: thirty periods. It blows up in the eighteenth (t = 15.0) since the closure
+    # keeps the expanding particles at a jump (2026-12-25; t = 4.7 with pairs within the
+    # smaller radius, 5.8 to 6.4 with the cap of 2 before that). Its error passes 900 times
+    # the bar by the twelfth, but it is stopped only later, at a time that varies with the
+    # compilation's rounding; the run ends there (docs/stability.md).
+    for label, upwind, periods in (("acoustic-2d", True, 8), ("central-2d", False, 30)):
         out.append(Extreme(label, "acoustic wave (amplitude 1e-3), 16^2 periodic, "
-                           + ("eight periods" if upwind else "twelve periods, central GFD fluxes without upwinding"),
+                           + ("eight periods" if upwind else "thirty periods, central GFD fluxes without upwinding"),
                            build=lambda n, p, s: problems_nd.acoustic_wave_2d(n, amplitude=1e-3, precision=p),
                            t_end=periods * period, error=_acoustic_error, measure="mean |u_n / (c0 a) - exact|",
                            bar=0.3, methods=("lp2",), dim=2, n=16, options={} if upwind else {"upwind": False},

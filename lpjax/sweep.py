@@ -155,18 +155,44 @@ def _smooth_extremum(pairs: Pairs, a, b, h, axis: int):
     return (blend_factor(means[0], cv) > SMOOTH_THRESHOLD) & (blend_factor(cv, means[1]) > SMOOTH_THRESHOLD)
 
 
-JUMP_RATIO = 1.5  # a pair across a pressure jump larger than this leaves the closure
+JUMP_RATIO = 1.5  # a pair across a larger pressure ratio is at a jump
 
 
 def jump(pairs: Pairs, P, ratio: float = JUMP_RATIO):
     """Particles with a pair across a pressure jump, max(P_j / P_i, P_i / P_j) > ``ratio``
-    (JUMP_RATIO by default): the closure correction leaves them (lpjax.geometry.close),
-    since behind a shock the closure residual is what keeps particles ordered
-    (docs/method_nd.md). ``ratio`` = inf leaves none out."""
+    (JUMP_RATIO by default). The closure correction (lpjax.geometry.close) leaves out
+    those of them that :func:`closure_fixed_at_jump` selects, since behind a shock the
+    closure residual is what keeps particles ordered (docs/method_nd.md); with
+    ``dissipation="normal"`` their pairs keep the full jump of u_a. ``ratio`` = inf: no
+    particle is at a jump."""
     Pj = P[pairs.j]
     Pi = P[:, None]
     big, small = jnp.maximum(Pi, Pj), jnp.minimum(Pi, Pj)
     return jnp.any(pairs.mask & (big > ratio * small), axis=1)
+
+
+def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP_RATIO):
+    """The particles at a pressure jump (:func:`jump`) that the closure leaves out
+    (lam = 0 in lpjax.geometry.close), (N,) bool: those only on the jump's low side,
+    max_j P_j > ``ratio`` P_i with no P_j < P_i / ``ratio``, and those on its high side
+    that are being compressed, div u < 0 (the trace of the linear GFD gradient,
+    lpjax.geometry.gradient, at the sweep's geometry ``geo``).
+
+    A particle on the high side of a jump that expands stays in the closure: the hot gas
+    behind a blast's front, and the middle of a front captured over a few particles.
+    Leaving them out let Sedov's front throw jets of hot particles along the sweep axes
+    at 61^2 (30% of the energy beyond 1.05 R). A particle a shock is passing through is
+    compressed, and stays out: closing it there let particles clump behind the 2D Sod
+    shock and Noh's density overshoot. So does a particle only on the low side, which
+    has a higher pressure in its neighbourhood and no lower one: the middle of a
+    rarefaction that a velocity jump opens, where closing it reversed the gas's flow
+    (docs/method_nd.md, "Which particles at a jump leave the closure"). ``ratio`` = inf
+    leaves none out."""
+    Pj, Pi = P[pairs.j], P[:, None]
+    low = jnp.any(pairs.mask & (Pj > ratio * Pi), axis=1)
+    high = jnp.any(pairs.mask & (Pi > ratio * Pj), axis=1)
+    div_u = jnp.trace(gradient(pairs, geo, u), axis1=1, axis2=2)
+    return (low & ~high) | (high & (div_u < 0.0))
 
 
 def check_jump_ratio(ratio) -> float:
@@ -302,8 +328,12 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     div = component(gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
-    at_jump = jump(pairs, state.P, jump_ratio) if (closure or dissipation == "normal") else None
-    A = close(pairs, A0, geo.surface | at_jump, closure) if closure else A0
+    at_jump = jump(pairs, state.P, jump_ratio) if dissipation == "normal" else None
+    if closure:
+        A = close(pairs, A0, geo.surface | closure_fixed_at_jump(pairs, geo, state.u, state.P, jump_ratio),
+                  closure)
+    else:
+        A = A0
     Av = close_exact(pairs, A0, geo.surface, volume_closure) if volume_closure else A
     Ag = ghost_area(geo, axis)
     V, P = state.V, state.P

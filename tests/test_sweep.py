@@ -7,7 +7,7 @@ import pytest
 
 from lpjax import neighbours, problems_nd, solver_nd, sweep
 from lpjax.errors import NonFiniteStateError, NonPhysicalStateError
-from lpjax.geometry import build, close, close_exact, ghost_area, pair_area, sector_directions
+from lpjax.geometry import build, close, close_exact, ghost_area, gradient, pair_area, sector_directions
 from lpjax.pairs import PAIR_RADIUS, all_pairs, compact, prefix_count, search_radius
 
 
@@ -282,6 +282,60 @@ def test_closing_the_areas_at_the_jumps_too_gets_the_collision_star_state():
         assert abs(run.conservation["energy_rel_drift"]) < 1e-13
     assert errors["min"] < -0.05  # the smaller radius's known deficit (docs/verification.md)
     assert -0.03 < errors[PAIR_RADIUS] < 0.0
+
+
+@pytest.mark.parametrize("rate", [-0.5, 0.5])
+def test_the_closure_leaves_out_the_compressed_and_the_low_side_at_a_jump(rate):
+    """sweep.closure_fixed_at_jump on a 12^2 lattice (no box) with three pressure levels
+    1, 2.25, 5 in bands along x (ratio 2.25 > 1.5 between bands, the middle one two
+    particles wide) and the linear velocity u_x = rate x, whose linear GFD divergence is
+    exactly ``rate``. Compressed (rate < 0), every particle at a jump is left out;
+    expanding, only those on a jump's low side with no lower pressure near them are, and
+    the middle band's particles at both jumps are closed. jump_ratio inf leaves none out."""
+    x, vol, r, _ = _lattice_pairs(n=12)
+    p = all_pairs(x, r)
+    geo = build(p, vol, r, surfaces=False)
+    X = np.asarray(x[:, 0])
+    P = jnp.asarray(np.where(X < 5 / 12, 1.0, np.where(X < 7 / 12, 2.25, 5.0)))  # the middle band 2 wide
+    u = jnp.stack([rate * x[:, 0], jnp.zeros_like(x[:, 0])], axis=1)
+    div = np.asarray(jnp.trace(gradient(p, geo, u), axis1=1, axis2=2))
+    np.testing.assert_allclose(div, rate, rtol=1e-10)
+    at_jump = np.asarray(sweep.jump(p, P))
+    Pn = np.asarray(P)[np.asarray(p.j)]
+    mask = np.asarray(p.mask)
+    lower = np.any(mask & (Pn * 1.5 < np.asarray(P)[:, None]), axis=1)
+    higher = np.any(mask & (Pn > 1.5 * np.asarray(P)[:, None]), axis=1)
+    assert np.any(lower & higher)  # the middle band reaches across both jumps
+    fixed = np.asarray(sweep.closure_fixed_at_jump(p, geo, u, P))
+    if rate < 0:
+        np.testing.assert_array_equal(fixed, at_jump)
+    else:
+        np.testing.assert_array_equal(fixed, higher & ~lower)
+    assert not np.any(np.asarray(sweep.closure_fixed_at_jump(p, geo, u, P, float("inf"))))
+
+
+def test_the_rarefaction_a_velocity_jump_opens_keeps_its_centre_at_rest():
+    """The stream collision's other interface, x = 0 of the periodic strip, where the two
+    streams part: a double rarefaction, whose centre (|x| < 0.277 at t = 0.15) is at rest
+    at rho 0.598 (riemann_exact). Its middle particles sit at a jump's low side only, with
+    a higher pressure on both sides and no lower one near them, so the closure leaves them
+    out: the velocity over |x| < 0.25 is 0.047 from the exact in L1. Closing the areas
+    there too (jump_ratio inf) reverses the gas: u_x -0.34 at worst, L1 0.24
+    (docs/method_nd.md, "Which particles at a jump leave the closure")."""
+    from lpjax.riemann_exact import ExactRiemannSolver, Side
+
+    ex = ExactRiemannSolver(Side(1.0, -1.0, 3.0), Side(1.0, 1.0, 3.0), 1.4)
+    prob = problems_nd.stream_collision(20, rows=8)
+    errors = []
+    for ratio in (sweep.JUMP_RATIO, float("inf")):
+        res = solver_nd.run(prob, 0.15, jump_ratio=ratio)
+        x = np.asarray(res.state.x[:, 0])
+        x = np.where(x > 1.0, x - 2.0, x)
+        near = np.abs(x) < 0.25
+        _, u_exact, _ = ex.solution(x[near], 0.15)
+        errors.append(np.mean(np.abs(np.asarray(res.state.u[:, 0])[near] - u_exact)))
+    assert errors[0] < 0.08
+    assert errors[1] > 0.15
 
 
 def test_rank_deficient_fits_are_counted_and_fall_back_to_the_line():
