@@ -165,10 +165,17 @@ def jump(pairs: Pairs, P, ratio: float = JUMP_RATIO):
     closure residual is what keeps particles ordered (docs/method_nd.md); with
     ``dissipation="normal"`` their pairs keep the full jump of u_a. ``ratio`` = inf: no
     particle is at a jump."""
-    Pj = P[pairs.j]
-    Pi = P[:, None]
-    big, small = jnp.maximum(Pi, Pj), jnp.minimum(Pi, Pj)
-    return jnp.any(pairs.mask & (big > ratio * small), axis=1)
+    low, high = jump_sides(pairs, P, ratio)
+    return low | high
+
+
+def jump_sides(pairs: Pairs, P, ratio: float = JUMP_RATIO):
+    """(low, high), (N,) bool each: a particle has a pair with P_j > ``ratio`` P_i (it is
+    on a jump's low side), or one with P_j < P_i / ``ratio`` (its high side); :func:`jump`
+    is either."""
+    Pj, Pi = P[pairs.j], P[:, None]
+    return (jnp.any(pairs.mask & (Pj > ratio * Pi), axis=1),
+            jnp.any(pairs.mask & (Pi > ratio * Pj), axis=1))
 
 
 def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP_RATIO):
@@ -188,9 +195,7 @@ def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP
     rarefaction that a velocity jump opens, where closing it reversed the gas's flow
     (docs/method_nd.md, "Which particles at a jump leave the closure"). ``ratio`` = inf
     leaves none out."""
-    Pj, Pi = P[pairs.j], P[:, None]
-    low = jnp.any(pairs.mask & (Pj > ratio * Pi), axis=1)
-    high = jnp.any(pairs.mask & (Pi > ratio * Pj), axis=1)
+    low, high = jump_sides(pairs, P, ratio)
     div_u = jnp.trace(gradient(pairs, geo, u), axis1=1, axis2=2)
     return (low & ~high) | (high & (div_u < 0.0))
 
