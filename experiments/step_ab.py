@@ -13,8 +13,11 @@ the solver's chunk (``solver_nd._chunk_fn``: the steps with the stable dt, the n
 update and the checks), and counts the steps that rebuilt the neighbour list (the same
 steps one at a time). The rounds then alternate A, B, A, B, ...; each makes one untimed
 call of the chunk, then times three from the same initial state and keeps their median
-(bench_nd._median_time). Both run the same steps,
-the same rebuilds among them. Writes experiments/results/step_ab_{dim}d_N{N}_o{order}_{precision}.json.
+(bench_nd._median_time), and the process CPU time of those three calls (both threads; the
+VM's other tenants slow the wall clock more than the CPU time). Both run the same steps,
+the same rebuilds among them. The speed-up is reported on the rounds' medians and on their
+fastest: the machine's noise only ever slows a round. Writes
+experiments/results/step_ab_{dim}d_N{N}_o{order}_{precision}{tag}.json.
 """
 from __future__ import annotations
 
@@ -74,29 +77,39 @@ def main():
     ap.add_argument("--precision", default="float64")
     ap.add_argument("--chunk", type=int, default=16)
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--tag", default="", help="suffix of the JSON file's name")
     a = ap.parse_args()
     pk = {"now": "lpjax", "other": a.other}
     b = {k: build(p, a.dim, a.n, a.order, a.precision, a.chunk) for k, p in pk.items()}
     dx = float(jnp.max(jnp.abs(b["now"]["x"] - b["other"]["x"])))
     times = {k: [] for k in pk}
+    cpu = {k: [] for k in pk}
     for r in range(a.rounds):
         for k in pk:
+            c0 = time.process_time()
             times[k].append(_median_time(b[k]["call"], n=3))
-        print(f"round {r}: " + ", ".join(f"{k} {times[k][-1]:.3f} s" for k in pk), flush=True)
+            cpu[k].append((time.process_time() - c0) / 4)  # the untimed call and the three timed
+        print(f"round {r}: " + ", ".join(f"{k} {times[k][-1]:.3f} s (cpu {cpu[k][-1]:.3f} s)" for k in pk),
+              flush=True)
     res = {"problem": f"bench_nd {a.dim}D", "N": b["now"]["n"], "order": a.order, "precision": a.precision,
            "chunk": a.chunk, "other": a.other, "max_position_difference_after_chunk": dx,
            "date": time.strftime("%Y-%m-%d")}
     for k in pk:
         med = statistics.median(times[k])
-        res[k] = {"chunk_s_rounds": times[k], "chunk_s_median": med, "steps": b[k]["steps"],
+        res[k] = {"chunk_s_rounds": times[k], "chunk_s_median": med, "chunk_s_min": min(times[k]),
+                  "cpu_s_per_call_rounds": cpu[k], "cpu_s_per_call_median": statistics.median(cpu[k]),
+                  "steps": b[k]["steps"],
                   "particle_steps_per_s": b[k]["n"] * b[k]["steps"] / med, "K": b[k]["K"], "M": b[k]["M"],
                   "compile_and_run_s": b[k]["compile_and_run_s"], "rebuilds_in_the_steps": b[k]["rebuilds"]}
         print(f"{k}: {res[k]['particle_steps_per_s']:.3g} particle-steps/s (median chunk {med:.3f} s, "
               f"{b[k]['steps']} steps, {b[k]['rebuilds']} rebuilds, K {b[k]['K']}, M {b[k]['M']})")
-    print(f"speed-up now/other: {res['other']['chunk_s_median'] / res['now']['chunk_s_median']:.3f}x; "
-          f"positions after the chunk differ by {dx:.2e}")
+    res["speed_up_median"] = res["other"]["chunk_s_median"] / res["now"]["chunk_s_median"]
+    res["speed_up_min"] = res["other"]["chunk_s_min"] / res["now"]["chunk_s_min"]
+    res["cpu_ratio_median"] = res["other"]["cpu_s_per_call_median"] / res["now"]["cpu_s_per_call_median"]
+    print(f"speed-up now/other: {res['speed_up_median']:.3f}x on the medians, {res['speed_up_min']:.3f}x on the "
+          f"fastest rounds, {res['cpu_ratio_median']:.3f}x in CPU time; positions after the chunk differ by {dx:.2e}")
     OUT.mkdir(exist_ok=True)
-    f = OUT / f"step_ab_{a.dim}d_N{b['now']['n']}_o{a.order}_{a.precision}.json"
+    f = OUT / f"step_ab_{a.dim}d_N{b['now']['n']}_o{a.order}_{a.precision}{a.tag}.json"
     f.write_text(json.dumps(res, indent=1))
     print("wrote", f)
 

@@ -121,7 +121,7 @@ def build(pairs: Pairs, volume, radius, surfaces: bool = True, x=None, walls=Non
     a mirror ghost (``wall``); without ``surfaces`` only those are kept."""
     N, K, dim = pairs.d.shape
     w, d = pairs.w, pairs.d
-    G = jnp.einsum("nk,nka,nkb->nab", w, d, d)
+    G = moments(w, d)
     dirs = jnp.asarray(sector_directions(dim), d.dtype)  # (S, d)
     S = dirs.shape[0]
     h = volume ** (1.0 / dim)
@@ -177,13 +177,21 @@ def ghost_area(geo: Geometry, axis):
 
 
 def gradient(pairs: Pairs, geo: Geometry, f):
-    """Linear GFD gradient of fields f (N,) or (N, F): (N, d) or (N, d, F)."""
-    df = f[pairs.j] - f[:, None] if f.ndim == 1 else f[pairs.j] - f[:, None, :]
-    if f.ndim == 1:
-        rhs = jnp.einsum("nk,nka,nk->na", pairs.w, pairs.d, df)
-        return jnp.einsum("nab,nb->na", geo.Ginv, rhs)
-    rhs = jnp.einsum("nk,nka,nkf->naf", pairs.w, pairs.d, df)
-    return jnp.einsum("nab,nbf->naf", geo.Ginv, rhs)
+    """Linear GFD gradient of fields f (N,) or (N, F): (N, d) or (N, d, F),
+
+        grad f_i = G_i^-1 sum_j w_ij d_ij (f_j - f_i) = sum_j c_ij (f_j - f_i),
+        c_ij = w_ij G_i^-1 d_ij,
+
+    component by component in 2D (:func:`by_components`)."""
+    one = f.ndim == 1
+    F = f[:, None] if one else f
+    df = F[pairs.j] - F[:, None, :]
+    if by_components(pairs.d):
+        c = fit_coefficients(pairs.w, pairs.d, geo.Ginv)
+        g = jnp.stack([jnp.stack([jnp.sum(cb * df[..., k], axis=1) for k in range(F.shape[1])], -1) for cb in c], 1)
+    else:
+        g = jnp.einsum("nab,nbf->naf", geo.Ginv, jnp.einsum("nk,nka,nkf->naf", pairs.w, pairs.d, df))
+    return g[..., 0] if one else g
 
 
 CONE = 5.0  # the 2017 LP code's one-sided cone: 5 |d_a| >= |d_t|
@@ -219,11 +227,47 @@ def _matvec(M, v):
     return jnp.sum(M * v[:, None, :], axis=-1)
 
 
+def by_components(d) -> bool:
+    """Whether the pair sums over offsets d (N, K, dim) are written as products and sums,
+    one component of d at a time, each sum over the pairs' own (last) axis: in 2D. An
+    einsum over (N, K, dim) compiles to XLA CPU dots batched over the N particles, slow
+    for 2 x 2 matrices; in 3D the einsums were measured faster (docs/performance.md, "The
+    pair sums component by component in 2D")."""
+    return d.shape[-1] == 2
+
+
+def moments(w, d):
+    """G_i = sum_k w_k d_k d_k^T, (N, dim, dim), for weights w (N, K) and offsets d (N, K, dim)
+    (:func:`by_components` in 2D)."""
+    if not by_components(d):
+        return jnp.einsum("nk,nka,nkb->nab", w, d, d)
+    dim = d.shape[-1]
+    dc = [d[..., a] for a in range(dim)]
+    wd = [w * x for x in dc]
+    G = [[None] * dim for _ in range(dim)]
+    for a in range(dim):
+        for b in range(a, dim):
+            G[a][b] = G[b][a] = jnp.sum(wd[a] * dc[b], axis=1)
+    return jnp.stack([jnp.stack(row, -1) for row in G], -2)
+
+
+def fit_coefficients(w, d, Ginv, rows=None):
+    """The coefficients c_ij,b = w_ij (G_i^-1 d_ij)_b of a linear GFD fit, one (N, K) array
+    per row b of G_i^-1 in ``rows`` (all by default): the fit's derivative along b is
+    sum_j c_ij,b (f_j - f_i)."""
+    dim = d.shape[-1]
+    dc = [d[..., a] for a in range(dim)]
+    return [w * sum(Ginv[:, b, a, None] * dc[a] for a in range(dim))
+            for b in (range(dim) if rows is None else rows)]
+
+
 def _cone_fit(w, d, df, axis):
-    G = jnp.einsum("nk,nka,nkb->nab", w, d, d)
-    Ginv, ill = _inverse(G)
-    rhs = jnp.einsum("nk,nka,nkf->naf", w, d, df)
-    return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill, Ginv
+    Ginv, ill = _inverse(moments(w, d))
+    if not by_components(d):
+        rhs = jnp.einsum("nk,nka,nkf->naf", w, d, df)
+        return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill, Ginv
+    c, = fit_coefficients(w, d, Ginv, (axis,))
+    return jnp.stack([jnp.sum(c * df[..., k], axis=1) for k in range(df.shape[-1])], -1), ~ill, Ginv
 
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(3,))
@@ -235,7 +279,7 @@ def cone_fit(w, d, df, axis: int):
         G_i = sum_k w_k d_k d_k^T,
 
     and ``ok`` (G_i well conditioned; else D_i = 0). Its pullback is written by hand, in
-    elementwise operations on the pairs (reverse mode of the einsums costs several times
+    elementwise operations on the pairs (plain reverse mode of the fit costs several times
     the fit). With c_k = w_k g.d_k, the cotangent Dbar and b = G^-1 gbar:
 
         dfbar_k = c_k Dbar,   cbar_k = Dbar . df_k,

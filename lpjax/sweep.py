@@ -178,7 +178,7 @@ def jump_sides(pairs: Pairs, P, ratio: float = JUMP_RATIO):
             jnp.any(pairs.mask & (Pi > ratio * Pj), axis=1))
 
 
-def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP_RATIO):
+def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP_RATIO, grad_u=None):
     """The particles at a pressure jump (:func:`jump`) that the closure leaves out
     (lam = 0 in lpjax.geometry.close), (N,) bool: those only on the jump's low side,
     max_j P_j > ``ratio`` P_i with no P_j < P_i / ``ratio``, and those on its high side
@@ -194,9 +194,10 @@ def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP
     has a higher pressure in its neighbourhood and no lower one: the middle of a
     rarefaction that a velocity jump opens, where closing it reversed the gas's flow
     (docs/method_nd.md, "Which particles at a jump leave the closure"). ``ratio`` = inf
-    leaves none out."""
+    leaves none out. ``grad_u``: the gradient of u at ``geo``, (N, d, d), when the caller has
+    it (:func:`sweep` does, for its mid-sweep volumes)."""
     low, high = jump_sides(pairs, P, ratio)
-    div_u = jnp.trace(gradient(pairs, geo, u), axis1=1, axis2=2)
+    div_u = jnp.trace(gradient(pairs, geo, u) if grad_u is None else grad_u, axis1=1, axis2=2)
     return (low & ~high) | (high & (div_u < 0.0))
 
 
@@ -330,12 +331,14 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     geo = build(pairs, vol, radius, surfaces, x_mid, walls)
     # Volumes at mid-sweep, consistent with the mid-sweep positions: the pair areas close
     # (sum_j A_ij = 0) to second order only when Vol matches the particle configuration.
-    div = component(gradient(pairs, geo, ua), axis)
+    # (the closure's rule at a jump takes div u: then the whole gradient of u, u_a's among it)
+    grad_u = gradient(pairs, geo, state.u) if closure else None
+    div = component(component(grad_u, axis, 2) if closure else gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
     at_jump = jump(pairs, state.P, jump_ratio) if dissipation == "normal" else None
     if closure:
-        A = close(pairs, A0, geo.surface | closure_fixed_at_jump(pairs, geo, state.u, state.P, jump_ratio),
+        A = close(pairs, A0, geo.surface | closure_fixed_at_jump(pairs, geo, state.u, state.P, jump_ratio, grad_u),
                   closure)
     else:
         A = A0
