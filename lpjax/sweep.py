@@ -178,7 +178,8 @@ def jump_sides(pairs: Pairs, P, ratio: float = JUMP_RATIO):
             jnp.any(pairs.mask & (Pi > ratio * Pj), axis=1))
 
 
-def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP_RATIO, grad_u=None):
+def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP_RATIO, grad_u=None,
+                          sides=None):
     """The particles at a pressure jump (:func:`jump`) that the closure leaves out
     (lam = 0 in lpjax.geometry.close), (N,) bool: those only on the jump's low side,
     max_j P_j > ``ratio`` P_i with no P_j < P_i / ``ratio``, and those on its high side
@@ -195,8 +196,9 @@ def closure_fixed_at_jump(pairs: Pairs, geo: Geometry, u, P, ratio: float = JUMP
     rarefaction that a velocity jump opens, where closing it reversed the gas's flow
     (docs/method_nd.md, "Which particles at a jump leave the closure"). ``ratio`` = inf
     leaves none out. ``grad_u``: the gradient of u at ``geo``, (N, d, d), when the caller has
-    it (:func:`sweep` does, for its mid-sweep volumes)."""
-    low, high = jump_sides(pairs, P, ratio)
+    it (:func:`sweep` does, for its mid-sweep volumes). ``sides``: :func:`jump_sides` of ``P`` at
+    ``ratio``, when the caller has them (:func:`sweep` does with ``dissipation="normal"``)."""
+    low, high = jump_sides(pairs, P, ratio) if sides is None else sides
     div_u = jnp.trace(gradient(pairs, geo, u) if grad_u is None else grad_u, axis1=1, axis2=2)
     return (low & ~high) | (high & (div_u < 0.0))
 
@@ -336,10 +338,12 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     div = component(component(grad_u, axis, 2) if closure else gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
-    at_jump = jump(pairs, state.P, jump_ratio) if dissipation == "normal" else None
+    # one gather of P over the pairs serves the dissipation's shocks and the closure's rule
+    sides = jump_sides(pairs, state.P, jump_ratio) if dissipation == "normal" else None
+    at_jump = sides[0] | sides[1] if dissipation == "normal" else None
     if closure:
-        A = close(pairs, A0, geo.surface | closure_fixed_at_jump(pairs, geo, state.u, state.P, jump_ratio, grad_u),
-                  closure)
+        fixed = closure_fixed_at_jump(pairs, geo, state.u, state.P, jump_ratio, grad_u, sides)
+        A = close(pairs, A0, geo.surface | fixed, closure)
     else:
         A = A0
     Av = close_exact(pairs, A0, geo.surface, volume_closure) if volume_closure else A

@@ -68,6 +68,9 @@ def test_uniform_flow_on_random_points():
     assert row["error"] <= case.bar, row
 
 
+# thirty periods, 2053 steps before the blow-up: at LLVM level 0 the test took 433 s of the
+# suite's 18 minutes, compiled at level 2 about 85 s
+@pytest.mark.usefixtures("llvm_optimised")
 def test_central_gfd_blow_up_is_stopped_upwind_lp_is_within_its_bar():
     """The seminar's observation: without upwinding the accurate central GFD scheme blows
     up. The run stops itself with a NonPhysicalStateError naming step, time and

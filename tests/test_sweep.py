@@ -307,6 +307,10 @@ def test_the_closure_leaves_out_the_compressed_and_the_low_side_at_a_jump(rate):
     higher = np.any(mask & (Pn > 1.5 * np.asarray(P)[:, None]), axis=1)
     assert np.any(lower & higher)  # the middle band reaches across both jumps
     fixed = np.asarray(sweep.closure_fixed_at_jump(p, geo, u, P))
+    # the sides and the gradient handed in, as the sweep does, select the same particles
+    given = sweep.closure_fixed_at_jump(p, geo, u, P, grad_u=gradient(p, geo, u), sides=sweep.jump_sides(p, P))
+    np.testing.assert_array_equal(np.asarray(given), fixed)
+    np.testing.assert_array_equal(np.asarray(sweep.jump_sides(p, P)[0]), higher)
     if rate < 0:
         np.testing.assert_array_equal(fixed, at_jump)
     else:
