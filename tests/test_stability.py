@@ -68,8 +68,8 @@ def test_uniform_flow_on_random_points():
     assert row["error"] <= case.bar, row
 
 
-# thirty periods, 2053 steps before the blow-up: at LLVM level 0 the test took 433 s of the
-# suite's 18 minutes, compiled at level 2 about 85 s
+# thirty periods, thousands of steps before the blow-up (2053 on 2026-12-25): its run, not its
+# compile, is the cost. At LLVM level 0 the test took 433 s of the suite's 18 minutes, at level 2 100 s
 @pytest.mark.usefixtures("llvm_optimised")
 def test_central_gfd_blow_up_is_stopped_upwind_lp_is_within_its_bar():
     """The seminar's observation: without upwinding the accurate central GFD scheme blows
