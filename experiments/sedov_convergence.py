@@ -13,7 +13,8 @@ and, in annuli r / R = 0-0.5, 0.5-0.8, 0.8-0.9, 0.9-1.0, 1.0-1.1 about the blast
 the particles' volumes sum m V and masses sum m over the annulus' area. A consistent
 partition holds the volume ratio at 1; the exact blast's mass over area is its mean
 density there. Also the particles whose volume m V has grown to ten times the initial
-cell or more: their count, their volumes' sum over the box and their r / R. Writes experiments/results/sedov_convergence{tag}.json.
+cell or more: their count, their volumes' sum over the box and their r / R. Writes
+experiments/results/sedov_convergence{tag}.json.
 """
 from __future__ import annotations
 
@@ -49,8 +50,8 @@ def row(n: int, t_end: float = 0.5, **options) -> dict:
     for a, b in zip(BANDS[:-1], BANDS[1:]):
         sel = (r >= a * R) & (r < b * R)
         area = np.pi * R * R * (b * b - a * a)
-        bands.append({"r_over_R": [a, b], "particles": int(sel.sum()),
-                      "volume_over_area": float(vol[sel].sum() / area), "mass_over_area": float(mass[sel].sum() / area)})
+        bands.append({"r_over_R": [a, b], "particles": int(sel.sum()), "volume_over_area": float(vol[sel].sum() / area),
+                      "mass_over_area": float(mass[sel].sum() / area)})
     big = vol > 10.0 * box / prob.state.n  # ten times the initial cell or more
     outliers = {"count": int(big.sum()), "volume_over_box": float(vol[big].sum() / box),
                 "r_over_R": sorted(np.round(r[big] / R, 2).tolist())}
