@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 import lpjax
-from lpjax import exact_nd, problems_nd, solver_nd, verify_nd
+from lpjax import problems_nd, solver_nd, verify_nd
 
 OUT = Path(__file__).parent / "results"
 BANDS = (0.0, 0.5, 0.8, 0.9, 1.0, 1.1)  # in units of R(t)
@@ -42,7 +42,7 @@ def row(n: int, t_end: float = 0.5, **options) -> dict:
     s = res.state
     box = float(np.prod(prob.box))
     m = verify_nd.sedov_measures(s, t_end, 2, spacing=2 * 1.2 / n, box_volume=box)
-    R = float(exact_nd.sedov_shock_radius(t_end, 1.0, 1.0, 1.4, 2))
+    R = m["exact_radius"]
     r = np.linalg.norm(np.asarray(s.x, float) - 1.2, axis=1)
     mass = np.asarray(s.m, float)
     vol = mass * np.asarray(s.V, float)

@@ -187,8 +187,7 @@ def gradient(pairs: Pairs, geo: Geometry, f):
     F = f[:, None] if one else f
     df = F[pairs.j] - F[:, None, :]
     if by_components(pairs.d):
-        c = fit_coefficients(pairs.w, pairs.d, geo.Ginv)
-        g = jnp.stack([jnp.stack([jnp.sum(cb * df[..., k], axis=1) for k in range(F.shape[1])], -1) for cb in c], 1)
+        g = jnp.stack([coefficient_sums(cb, df) for cb in fit_coefficients(pairs.w, pairs.d, geo.Ginv)], 1)
     else:
         g = jnp.einsum("nab,nbf->naf", geo.Ginv, jnp.einsum("nk,nka,nkf->naf", pairs.w, pairs.d, df))
     return g[..., 0] if one else g
@@ -261,13 +260,19 @@ def fit_coefficients(w, d, Ginv, rows=None):
             for b in (range(dim) if rows is None else rows)]
 
 
+def coefficient_sums(c, df):
+    """sum_j c_ij (f_j - f_i) for each field: (N, F) from coefficients c (N, K) and field
+    differences df (N, K, F), one field at a time (the 2D form of :func:`fit_coefficients`)."""
+    return jnp.stack([jnp.sum(c * df[..., k], axis=1) for k in range(df.shape[-1])], -1)
+
+
 def _cone_fit(w, d, df, axis):
     Ginv, ill = _inverse(moments(w, d))
     if not by_components(d):
         rhs = jnp.einsum("nk,nka,nkf->naf", w, d, df)
         return jnp.einsum("nb,nbf->nf", Ginv[:, axis, :], rhs), ~ill, Ginv
     c, = fit_coefficients(w, d, Ginv, (axis,))
-    return jnp.stack([jnp.sum(c * df[..., k], axis=1) for k in range(df.shape[-1])], -1), ~ill, Ginv
+    return coefficient_sums(c, df), ~ill, Ginv
 
 
 @functools.partial(jax.custom_vjp, nondiff_argnums=(3,))

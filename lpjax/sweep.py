@@ -338,9 +338,10 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     div = component(component(grad_u, axis, 2) if closure else gradient(pairs, geo, ua), axis)
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
-    # one gather of P over the pairs serves the dissipation's shocks and the closure's rule
-    sides = jump_sides(pairs, state.P, jump_ratio) if dissipation == "normal" else None
-    at_jump = sides[0] | sides[1] if dissipation == "normal" else None
+    sides = at_jump = None
+    if dissipation == "normal":  # one gather of P serves the dissipation's shocks and the closure's rule
+        sides = jump_sides(pairs, state.P, jump_ratio)
+        at_jump = sides[0] | sides[1]
     if closure:
         fixed = closure_fixed_at_jump(pairs, geo, state.u, state.P, jump_ratio, grad_u, sides)
         A = close(pairs, A0, geo.surface | fixed, closure)
