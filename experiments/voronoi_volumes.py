@@ -32,7 +32,7 @@ import numpy as np
 from scipy.spatial import ConvexHull, Voronoi
 
 import lpjax
-from lpjax import exact_nd, problems_nd, solver_nd
+from lpjax import exact_nd, problems_nd, solver_nd, verify_nd
 
 OUT = Path(__file__).parent / "results"
 OPTIONS = {"default": {}, "volume_closure=50": {"volume_closure": 50}}
@@ -61,12 +61,13 @@ def noh(n: int, options: dict) -> dict:
     inner = np.flatnonzero(r < 0.3)  # the gas ends at r = 0.4 at t = 0.6: the outermost cells are unbounded
     area = cell_areas(x, inner)
     ri, Vi, mi = r[inner], V[inner], m[inner]
-    band = (ri > 0.08) & (ri < 0.16)
+    lo, hi = verify_nd.NOH_PLATEAU  # the bar's annulus
+    band = (ri > lo) & (ri < hi)
     return {"n": n, "options": options, "steps": res.steps, "wall_s": time.perf_counter() - t0,
             "median_inverse_V": float(np.median(1.0 / Vi[band])),
             "median_m_over_area": float(np.median(mi[band] / area[band])),
             "sum_mV_over_sum_area": float(np.sum(mi[band] * Vi[band]) / np.sum(area[band])),
-            "mass_over_annulus_area": float(np.sum(mi[band]) / (np.pi * (0.16 ** 2 - 0.08 ** 2)))}
+            "mass_over_annulus_area": float(np.sum(mi[band]) / (np.pi * (hi ** 2 - lo ** 2)))}
 
 
 def sedov(n: int, options: dict) -> dict:

@@ -222,11 +222,15 @@ def gresho_error(state) -> float:
     return float(np.mean(np.abs(vphi - exact_nd.gresho_state(r)[0])))
 
 
+NOH_PLATEAU = (0.08, 0.16)  # the annulus lo < r < hi that Noh's post-shock density is read on
+
+
 def noh_post_shock_density(state) -> float:
-    """Median density on 0.08 < r < 0.16, inside the shock (r = 0.2 at t = 0.6)."""
+    """Median density on NOH_PLATEAU, 0.08 < r < 0.16, inside the shock (r = 0.2 at t = 0.6)."""
     r = np.linalg.norm(np.asarray(state.x, float), axis=1)
     rho = np.asarray(state.rho, float)
-    return float(np.median(rho[(r > 0.08) & (r < 0.16)]))
+    lo, hi = NOH_PLATEAU
+    return float(np.median(rho[(r > lo) & (r < hi)]))
 
 
 def noh(n=40, t_end=0.6, out=None, **options):
