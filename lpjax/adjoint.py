@@ -78,6 +78,7 @@ class Plan(eqx.Module):
     dissipation: str = eqx.field(static=True, default="axis")
     jump_ratio: float = eqx.field(static=True, default=sweep.JUMP_RATIO)
     pair_radius: str | float = eqx.field(static=True, default=PAIR_RADIUS)
+    reference_pressure: str = eqx.field(static=True, default="min")
 
 
 class LPState(eqx.Module):
@@ -102,7 +103,7 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
          closure: int = CLOSURE_ITERS, step_margin: float = 1.25, pair_margin: float = 1.5,
          capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None,
          dissipation: str = "axis", jump_ratio: float = sweep.JUMP_RATIO,
-         pair_radius: str | float = PAIR_RADIUS):
+         pair_radius: str | float = PAIR_RADIUS, reference_pressure: str = "min"):
     """Run ``problem`` forward (:func:`lpjax.solver_nd.run`) and size a differentiated run.
 
     The forward run has no intermediate output times, so that its steps are the ones
@@ -112,8 +113,8 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     CUTOFF_MARGIN); jax-md's buffer has ``capacity_multiplier``
     head room; K is ``pair_margin`` times the largest pair count and ``max_steps``
     ``step_margin`` times the forward run's steps (plus 16). ``kappa`` (the search radius
-    in local spacings), ``dissipation``, ``jump_ratio`` and ``pair_radius``: as
-    :func:`lpjax.solver_nd.run`'s. The cutoff covers every pair radius the rule allows
+    in local spacings), ``dissipation``, ``jump_ratio``, ``pair_radius`` and
+    ``reference_pressure``: as :func:`lpjax.solver_nd.run`'s. The cutoff covers every pair radius the rule allows
     (R_ij <= max_j r_j).
     A run with other parameters (a gradient's neighbourhood, or a calibration's iterates) may need
     more; it says so (:class:`CapacityError`) rather than drop anything.
@@ -137,8 +138,10 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     kappa = check_kappa(kappa)
     jump_ratio = sweep.check_jump_ratio(jump_ratio)
     pair_radius = check_pair_radius(pair_radius)
+    sweep.check_reference_pressure(reference_pressure)
     fwd = run(problem, t_end, order=order, cfl=cfl, limiter=limiter, closure=closure, kappa=kappa,
-              dissipation=dissipation, jump_ratio=jump_ratio, pair_radius=pair_radius)
+              dissipation=dissipation, jump_ratio=jump_ratio, pair_radius=pair_radius,
+              reference_pressure=reference_pressure)
     x0, x1 = np.asarray(problem.state.x), np.asarray(fwd.state.x)
     lo, hi = np.minimum(x0.min(0), x1.min(0)), np.maximum(x0.max(0), x1.max(0))
     lo, hi = lo - box_margin * (hi - lo), hi + box_margin * (hi - lo)
@@ -150,7 +153,7 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
     p = Plan(nset, K, int(math.ceil(step_margin * fwd.steps)) + 16, float(t_end), int(order),
              float(cfl), normalize_limiter(limiter), int(closure), None, bool(problem.surfaces),
              problem.walls, _gravity(problem.gravity, dim), int(fwd.steps), kappa, dissipation, jump_ratio,
-             pair_radius)
+             pair_radius, reference_pressure)
     return p, fwd
 
 
@@ -181,7 +184,7 @@ class LPSolver(diffrax.AbstractSolver):
                                gravity=p.gravity,
                                base=sweep.step_pairs(state, cand, p.K, None, p.kappa, p.pair_radius),
                                kappa=p.kappa, dissipation=p.dissipation, jump_ratio=p.jump_ratio,
-                               pair_radius=p.pair_radius,
+                               pair_radius=p.pair_radius, reference_pressure=p.reference_pressure,
                                scan_sweeps=False)  # reverse mode is faster through unrolled sweeps
         r1 = search_radius(new.volume, new.x.shape[1], p.kappa)
         reach = STEP_SLACK * jnp.max(r1)  # what the next step's pairs need, at most (pairs.step_reach)

@@ -270,7 +270,7 @@ class SplashModel:
         nm = cfg["numerics"]
         self.numerics = dict(order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"], closure=nm["closure"],
                              kappa=nm["kappa"], dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"],
-                             pair_radius=scene_nd.pair_radius_rule(nm))
+                             pair_radius=scene_nd.pair_radius_rule(nm), reference_pressure=nm["reference_pressure"])
         self.t_end = float(cfg["scene"]["t_end"])
         self.plan = None
 

@@ -10,7 +10,7 @@ A scene file (``scene.kind: mercury-jet``, configs/mercury-jet.yaml)::
                 (s; 0: instantaneous), longitudinal_table and section_z (as
                 lpjax.scene_nd's; the uniform profile is over length)
     numerics:   order, cfl, limiter, precision, chunk, closure, kappa, dissipation,
-                jump_ratio, pair_radius (as lpjax.scene_nd's)
+                jump_ratio, pair_radius, reference_pressure (as lpjax.scene_nd's)
     output:     dir, name, snapshots, plot, progress
 
 The scene declares a liquid under tension with a free surface all round and nothing

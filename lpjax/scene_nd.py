@@ -30,7 +30,10 @@ scene declares::
                 pressure ratio are at a jump, and the closure leaves out those compressed
                 or only on its low side, lpjax.sweep.closure_fixed_at_jump; .inf: none),
                 pair_radius ("min", "max" or a cap c >= 1, lpjax.pairs.pair_radius;
-                null: 2, lpjax.pairs.PAIR_RADIUS)
+                null: 2, lpjax.pairs.PAIR_RADIUS), reference_pressure ("min" or
+                "zero": the constant taken from the pair pressures in the momentum
+                flux, lpjax.sweep.reference_pressure_of; 0 at a free surface or a
+                pressure jump)
     output:     dir, name, snapshots, plot, progress
 
 Unknown keys are refused, naming the key and the valid ones. :func:`run_case` writes, in
@@ -118,6 +121,7 @@ SCHEMA = {
         "dissipation": Choice("axis", "normal"),  # lpjax.sweep.normal_jump
         "jump_ratio": JUMP_RATIO,  # lpjax.sweep.jump; .inf closes the areas everywhere
         "pair_radius": None,  # null: lpjax.pairs.PAIR_RADIUS (a cap of 2); "min", "max" or a cap c >= 1
+        "reference_pressure": Choice("min", "zero"),  # lpjax.sweep.reference_pressure_of
     },
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }
@@ -427,7 +431,8 @@ def run_scene(cfg: Mapping, problem, *, diagnostic, frame, history_plot, history
         result = solver_nd.run(problem, s["t_end"], order=nm["order"], cfl=nm["cfl"], limiter=nm["limiter"],
                                chunk=nm["chunk"], closure=nm["closure"], kappa=nm["kappa"],
                                dissipation=nm["dissipation"], jump_ratio=nm["jump_ratio"],
-                               pair_radius=pair_radius_rule(nm), output_times=schedule[1:-1],
+                               pair_radius=pair_radius_rule(nm), reference_pressure=nm["reference_pressure"],
+                               output_times=schedule[1:-1],
                                on_output=lambda st, t, step: write(next(pending), st, t, step),
                                progress=out["progress"])  # on_output at every time, t_end too
     finally:

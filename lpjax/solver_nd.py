@@ -246,7 +246,7 @@ def _pair_reach(r, cap, xp=jnp):
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO,
-              shock_volume=None, pair_radius=PAIR_RADIUS):
+              shock_volume=None, pair_radius=PAIR_RADIUS, reference_pressure="min"):
     cap = pair_cap(pair_radius)
 
     @compiler.jit
@@ -266,7 +266,8 @@ def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOS
                                        box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                                        walls=walls, gravity=gravity, volume_closure=volume_closure, base=base,
                                        kappa=kappa, dissipation=dissipation, jump_ratio=jump_ratio,
-                                       shock_volume=shock_volume, pair_radius=pair_radius)
+                                       shock_volume=shock_volume, pair_radius=pair_radius,
+                                       reference_pressure=reference_pressure)
                 dt_ok = jnp.isfinite(dt)  # else every particle moved by NaN: name the one whose ratio is NaN
                 info = info._replace(
                     first_bad=jnp.where(dt_ok, info.first_bad, jnp.argmax(~jnp.isfinite(ratio)).astype(jnp.int32)),
@@ -326,7 +327,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
         volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
         jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None,
-        pair_radius: str | float = PAIR_RADIUS) -> ResultND:
+        pair_radius: str | float = PAIR_RADIUS, reference_pressure: str = "min") -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate
@@ -367,8 +368,15 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
     smaller radius a particle with a large radius (the hot centre of a blast) pairs with
     many (every one within its radius, under "max"), so the cell list covers more, and in
     a periodic box too small for three cells of that more particles are wide.
+    ``reference_pressure``: the constant P_ref taken from every pair's pressure in the
+    momentum flux, m du_i = -dt sum_j A_ij (P*_ij - P_ref) (:func:`lpjax.sweep.reference_pressure_of`):
+    "min" (the default), the smallest pressure (not below 0) while no particle is at a
+    pressure jump or meets vacuum, else 0; "zero", the flux as it was until 2026-12-25. Momentum and energy stay
+    conserved either way; "min" lowers the force of a uniform pressure on the unclosed
+    pair areas (docs/method_nd.md, "The reference pressure").
     """
     sweep.check_dissipation(dissipation)
+    sweep.check_reference_pressure(reference_pressure)
     shock_volume = sweep.check_shock_volume(shock_volume)
     if shock_volume is not None and problem.walls is not None:
         raise ValueError("shock_volume is not supported with solid walls: the kernel volume of a particle "
@@ -410,7 +418,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
             while float(ts - t) > float(_finish_tol(ts, dtype)):
                 fn = _chunk_fn(order, lim, K, box, problem.surfaces, int(chunk), upwind, closure, problem.walls,
                                gravity, int(volume_closure), kappa, dissipation, jump_ratio, shock_volume,
-                               pair_radius)
+                               pair_radius, reference_pressure)
                 out = fn(state, nset, eos, t, ts, jnp.asarray(cfl, dtype), parity, *pulse_args)
                 (state, nset, t_new, status, fstep, fpart, ffield, k, nl, nz, ni, ns_, pm, parity, ein, why) = out
                 energy_in += float(ein)

@@ -325,10 +325,12 @@ def _cases_nd() -> list:
         out.append(Extreme(f"{label}-2d", f"uniform flow on {what} (periodic, Voronoi volumes), t = 0.2",
                            build=disordered_build(jitter), t_end=0.2, error=_uniform_flow_error(U_RANDOM, 1.0),
                            measure="max |u - u0| / |u0|, |P / P0 - 1|", bar=0.01, methods=("lp1", "lp2", "sph"),
-                           dim=2, n=16, expect="ok" if jitter == 0.2 else "inaccurate",
+                           dim=2, n=16,
                            why="a uniform flow must stay uniform; 1% spurious motion at t = 0.2 is the bar. "
                                "LP's pair areas close only as well as the points are ordered "
-                               "(lpjax.geometry.close), so the spurious force grows with disorder"))
+                               "(lpjax.geometry.close); the reference pressure (lpjax.sweep."
+                               "reference_pressure_of) takes the uniform pressure's force off that residual, "
+                               "and what is left grows with disorder"))
     out.append(Extreme("isolated-2d", "one particle in free space, t = 0.05", build=_points_build([[0.0, 0.0]]),
                        t_end=0.05, error=lambda res, prob: float("nan"), measure="outcome only", bar=None,
                        methods=("lp2",), dim=2, n=1,

@@ -8,7 +8,7 @@ interface between two neighbours replaced by the pair (i, j) and its area A_ij^a
 (:mod:`lpjax.geometry`):
 
     m_i dV_i  = dt [ sum_j A_ij^a (u*_ij - u_i,a) + sum_g A_ig^a (u*_ig - u_i,a) ],
-    m_i du_i,a = -dt sum_j A_ij^a P*_ij,
+    m_i du_i,a = -dt sum_j A_ij^a (P*_ij - P_ref),
     m_i dE_i  = -dt sum_j A_ij^a P*_ij u*_ij,                P_i = P(E_i - |u_i|^2 / 2, V_i),
 
 with (P*, u*) from the acoustic Riemann solver (:mod:`lpjax.acoustic`) normal to the sweep
@@ -17,6 +17,16 @@ surfaces (P* = 0, u* = u_i,a +- P_i / Z_i), and the volume written with u*_ij - 
 that a uniform translation leaves volumes unchanged even where the pair areas do not
 close exactly (disordered particles). A_ij^a = -A_ji^a and the pair's Riemann problem is
 the same from both sides, so momentum and energy are conserved to round-off.
+
+P_ref is one constant per sweep (:func:`reference_pressure_of`): in a smooth flow (no
+particle at a pressure jump, none meeting vacuum) the smallest pressure, not below 0;
+else 0. A constant takes nothing from momentum's conservation (sum_i sum_j A_ij P_ref = 0
+by antisymmetry) and leaves the pressure gradient as it was, but the force that a uniform
+pressure exerts through the unclosed residual sum_j A_ij falls from P_i sum_j A_ij to
+(P_i - P_ref) sum_j A_ij. In a flow at low Mach number on a large background pressure
+(the Gresho vortex: P from 5 to 5.8) that force was the noise which smeared the vortex;
+at a jump it is what keeps the particles ordered, so there P_ref is 0
+(docs/method_nd.md, "The reference pressure").
 
 Second order (MUSCL-Hancock, as in 1D): along each axis b the one-sided linear GFD fits
 on the left and right cone stencils give derivatives a_b, b_b of u_a and P; the LP switch
@@ -146,11 +156,15 @@ def _smooth_extremum(pairs: Pairs, a, b, h, axis: int):
     the left and of the right cone neighbours (the ND twin of
     :func:`lpjax.limiter.smooth_curvature`): a resolved extremum, left unlimited."""
     cv = (b - a) / h[:, None]
+    cvj = cv[pairs.j]  # one gather, shared by both sides
     means = []
     for side in (-1, +1):
         w = jnp.where(cone_mask(pairs, axis, side), pairs.w, 0.0)
         tot = jnp.sum(w, axis=1)
-        mean = jnp.einsum("nk,nkf->nf", w, cv[pairs.j]) / jnp.where(tot > 0, tot, 1.0)[:, None]
+        # sums over the pairs' own axis, one field at a time: an einsum "nk,nkf->nf"
+        # compiles to a dot batched over the particles
+        mean = jnp.stack([jnp.sum(w * cvj[..., f], axis=1) for f in range(cv.shape[1])], -1)
+        mean = mean / jnp.where(tot > 0, tot, 1.0)[:, None]
         means.append(jnp.where((tot > 0)[:, None], mean, 0.0))
     return (blend_factor(means[0], cv) > SMOOTH_THRESHOLD) & (blend_factor(cv, means[1]) > SMOOTH_THRESHOLD)
 
@@ -222,6 +236,40 @@ def check_shock_volume(ratio) -> float | None:
     if isinstance(ratio, bool) or not isinstance(ratio, (int, float)) or not (1.0 < ratio < float("inf")):
         raise ValueError(f"shock_volume must be None (off) or a finite pressure ratio > 1; got {ratio!r}")
     return float(ratio)
+
+
+REFERENCE_PRESSURES = ("min", "zero")
+
+
+def check_reference_pressure(rule: str) -> str:
+    """The momentum flux's reference pressure rule, checked (:func:`reference_pressure_of`)."""
+    if rule not in REFERENCE_PRESSURES:
+        raise ValueError(f"reference_pressure must be one of {', '.join(REFERENCE_PRESSURES)}; got {rule!r}")
+    return rule
+
+
+def reference_pressure_of(geo: Geometry, P, at_jump, rule: str = "min"):
+    """P_ref of one sweep's momentum flux m du_i = -dt sum_j A_ij (P*_ij - P_ref), a scalar.
+
+    "min" (the default): max(min_i P_i, 0) while the flow is smooth, and 0 where any
+    particle is at a pressure jump (``at_jump``, (N,) bool: :func:`jump`) or has a vacuum
+    ghost.
+    - At a jump the residual force P_i sum_j A_ij is wanted: it keeps particles ordered
+      behind a shock, and it holds the centre of a double rarefaction at rest, where P is
+      smallest. With P_ref = min P it vanished there, and the stream collision's
+      rarefaction reversed (L1 of u 0.26 against 0.047; docs/method_nd.md, "The reference
+      pressure"). A constant that varied in space would act as a pressure field of its
+      own, so P_ref is one number for the whole flow.
+    - A free surface's vacuum faces carry no force (P* = 0 there), so a constant taken
+      from the pair faces alone would act like a pressure P_ref outside.
+    - A material in tension (min P < 0) would have its residual force raised, not
+      lowered; hence the floor at 0.
+    "zero": 0, the flux sum_j A_ij P*_ij as it was until 2026-12-25."""
+    if rule == "zero":
+        return jnp.zeros((), P.dtype)
+    vacuum = geo.ghost if geo.wall is None else geo.ghost & ~geo.wall  # mirror ghosts are not vacuum
+    smooth = ~(jnp.any(vacuum) | jnp.any(at_jump))
+    return jnp.where(smooth, jnp.maximum(jnp.min(P), 0.0), 0.0).astype(P.dtype)
 
 
 def check_dissipation(dissipation: str) -> str:
@@ -308,9 +356,12 @@ def _wall_face(geo: Geometry, A, Ag, ua, P, rho, c, eos, axis):
 def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K: int,
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
-          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str | float = PAIR_RADIUS):
+          dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str | float = PAIR_RADIUS,
+          reference_pressure: str = "min"):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
+    ``reference_pressure``: the rule of P_ref in the momentum flux, "min" (the default) or
+    "zero" (:func:`reference_pressure_of`).
     ``jump_ratio``: the pressure ratio across a pair above which the closure leaves a
     particle out (:func:`jump`).
     ``dissipation``: "axis" (the default) dissipates the jump of u_a in every pair's
@@ -339,7 +390,8 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
     geo = geo._replace(E=(vol * (1.0 + 0.5 * dt * div))[:, None, None] * geo.Ginv)
     A0 = jnp.where(pairs.mask, pair_area(pairs, geo, axis), 0.0)
     sides = at_jump = None
-    if dissipation == "normal":  # one gather of P serves the dissipation's shocks and the closure's rule
+    if dissipation == "normal" or closure or reference_pressure == "min":
+        # one gather of P serves the dissipation's shocks, the closure's rule and P_ref
         sides = jump_sides(pairs, state.P, jump_ratio)
         at_jump = sides[0] | sides[1]
     if closure:
@@ -392,14 +444,15 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
 
     m = state.m
     e = eos.internal_energy(P, V)
+    P_ref = reference_pressure_of(geo, P, at_jump, reference_pressure)
 
     def update(Ps, us):
         dvol = jnp.sum(Av * (us - ua[:, None]), axis=1)
         dvol = dvol + jnp.sum(jnp.abs(Ag), axis=1) * jnp.where(Z > 0, P / jnp.where(Z > 0, Z, 1.0), 0.0)
-        force, work = jnp.sum(A * Ps, axis=1), jnp.sum(A * Ps * us, axis=1)
+        force, work = jnp.sum(A * (Ps - P_ref), axis=1), jnp.sum(A * Ps * us, axis=1)
         if walls is not None:
             dvol = dvol + Awv * (uw - ua)
-            force, work = force + Aw * Pw, work + Aw * Pw * uw
+            force, work = force + Aw * (Pw - P_ref), work + Aw * Pw * uw
         V1 = V + dt * dvol / m
         u1 = ua - dt * force / m
         E1 = e + 0.5 * ua * ua - dt * work / m
@@ -409,23 +462,25 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
         return V1, u1, P1
 
     Ps, us = _pair_fluxes(pairs, A, face_i, face_j, rho, c, eos, order, upwind, normal)
-    V1, u1, P1 = update(Ps, us)
+    new1 = update(Ps, us)
     level = jnp.full(N, order, jnp.int32)
     for lev in range(order - 1, -1, -1):
+        V1, u1, P1 = new1
         bad = ~admissible(V1, P1, u1, eos)
 
         def redo(args, lev=lev, bad=bad):
-            Ps, us, level = args
+            Ps, us, level, _ = args
             pb = (bad[:, None] | bad[pairs.j]) & pairs.mask
             Pl, ul = _pair_fluxes(pairs, A, F1_i, F1_j, rho, c, eos, lev, normal=normal1)
             Ps, us = jnp.where(pb, Pl, Ps), jnp.where(pb, ul, us)
             touched = jnp.any(pb, axis=1) | bad
-            return Ps, us, jnp.where(touched, jnp.minimum(level, lev), level)
+            return Ps, us, jnp.where(touched, jnp.minimum(level, lev), level), update(Ps, us)
 
         # checkpointed: differentiated, a lax.cond stores the residuals of both branches
-        # (the untaken one's as zeros); the redo branch's would be ~30 (N, K) arrays
-        Ps, us, level = jax.lax.cond(jnp.any(bad), jax.checkpoint(redo), lambda a: a, (Ps, us, level))
-        V1, u1, P1 = update(Ps, us)
+        # (the untaken one's as zeros); the redo branch's would be ~30 (N, K) arrays. The
+        # update is redone in the branch only: where no particle is bad it is unchanged.
+        Ps, us, level, new1 = jax.lax.cond(jnp.any(bad), jax.checkpoint(redo), lambda a: a, (Ps, us, level, new1))
+    V1, u1, P1 = new1
     level = jnp.where(admissible(V1, P1, u1, eos), level, -1)
     x1 = with_component(state.x, axis, xa + 0.5 * dt * (ua + u1))
     if box is not None:
@@ -463,13 +518,14 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
          box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
          kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
-         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str | float = PAIR_RADIUS):
+         jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str | float = PAIR_RADIUS,
+         reference_pressure: str = "min"):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
     :func:`stable_dt`). ``kappa``: search radius in local spacings (None: the default).
-    ``dissipation``: "axis" or "normal", ``jump_ratio`` and ``pair_radius``, as in
-    :func:`sweep`.
+    ``dissipation``: "axis" or "normal", ``jump_ratio``, ``pair_radius`` and
+    ``reference_pressure``, as in :func:`sweep`.
     ``shock_volume``: None (the default), or a pressure ratio: the step ends by projecting
     V onto the configuration at the particles with a pair across a larger pressure ratio
     (:func:`jump`; :mod:`lpjax.shock_volume`; opt-in).
@@ -502,7 +558,8 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
         new, si = sweep(new, eos, cand, axis, frac * dt, order=order, limiter=limiter,
                         K=K, box=box, surfaces=surfaces, upwind=upwind, closure=closure,
                         step_pairs=base, walls=walls, volume_closure=volume_closure, kappa=kappa,
-                        dissipation=dissipation, jump_ratio=jump_ratio, pair_radius=pair_radius)
+                        dissipation=dissipation, jump_ratio=jump_ratio, pair_radius=pair_radius,
+                        reference_pressure=reference_pressure)
         earlier = first >= 0  # an earlier sweep's particle went bad first
         return (new, jnp.minimum(lvl, si.level), ill | si.ill, surf | si.surface,
                 jnp.maximum(cnt, si.pair_count.astype(jnp.int32)), jnp.where(earlier, first, si.first_bad),

@@ -59,9 +59,13 @@ def test_uniform_flow_on_jittered_points_lp_within_its_bar_sph_not():
     assert sph["outcome"] == "inaccurate" and sph["error"] > 10 * lp["error"], (sph, lp)
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: on uniformly random points LP's pair areas do not "
-                                       "close and a uniform flow picks up ~25% spurious motion by t = 0.2")
 def test_uniform_flow_on_random_points():
+    """A uniform flow on uniformly random points (Voronoi volumes): LP's pair areas do not
+    close there, and until 2026-12-25 the uniform pressure acting on their residual gave
+    27% spurious motion by t = 0.2 (a known defect, then an expected failure here). With
+    the reference pressure that force is gone; what is left is the frame-dependent share
+    of its work that now heats the gas (docs/method_nd.md, "The reference pressure"):
+    measured 0.83% in P and 0.55% in u, within the 1% bar."""
     case = stability.CASES["random-2d"]
     row = stability.run_row(case, "lp2")
     assert row["outcome"] != "nan"

@@ -266,9 +266,13 @@ def test_closing_the_areas_at_the_jumps_too_gets_the_collision_star_state():
     the volumes right, and on a lattice along the sweep axes it stops the run
     (docs/verification.md, "sedov: the front's shape"). The default pair radius (a cap of
     2, pairs across the shock kept) brings the default jump ratio's deficit from -5.7% to
-    -2.4% (docs/verification.md, "The pair radius at a shock")."""
+    -2.4% (docs/verification.md, "The pair radius at a shock"). With jump_ratio inf no
+    particle is at a jump, so the default reference pressure is the smallest pressure
+    throughout (lpjax.sweep.reference_pressure_of), and the residual force that holds the
+    volumes goes with it: the star density 1.579, the total volume 3.5% short. The
+    volumes are measured here as they were, under reference_pressure="zero"."""
     prob = problems_nd.stream_collision(20, rows=8)
-    res = solver_nd.run(prob, 0.15, jump_ratio=float("inf"), pair_radius="min")
+    res = solver_nd.run(prob, 0.15, jump_ratio=float("inf"), pair_radius="min", reference_pressure="zero")
     x = np.asarray(res.state.x[:, 0])
     star = np.median(np.asarray(res.state.rho)[np.abs(x - 1.0) < 0.15])
     assert abs(star / 1.5759 - 1) < 0.01
@@ -422,6 +426,65 @@ def test_acoustic_wave_second_order_and_conservative():
         assert res.diagnostics["max_pairs"] == (20 if kappa is None else 12)
     assert errs[1] < 0.02 and errs[0] / errs[1] > 4.0
     assert errs[2] < errs[0]
+
+
+def _jittered_gas(P, n=12, jitter=0.2, seed=0):
+    """A periodic unit box of gas at rest, rho = 1, on a lattice jittered by ``jitter``
+    spacings, with the pressure P(x) (a function of the (N, 2) positions)."""
+    from lpjax.eos import PolytropicGas
+
+    x, vol, _, box = _lattice_pairs(n=n, jitter=jitter, seed=seed)
+    x = np.asarray(x)
+    eos = PolytropicGas(1.4)
+    st = problems_nd.make_state(x, np.ones(len(x)), np.zeros_like(x), P(x), float(vol[0]), "float64", eos)
+    return solver_nd.ProblemND(st, eos, box, "jittered-gas", surfaces=False)
+
+
+def test_reference_pressure_takes_a_uniform_pressure_off_the_residual():
+    """On a lattice jittered by 20% the pair areas do not close (sum_j A_ij != 0); with
+    the closure off a uniform pressure P then pushes each particle by P sum_j A_ij under
+    reference_pressure="zero". Under the default the flow is smooth and P_ref is that
+    pressure, so the gas stays at rest to round-off. On a non-uniform pressure both rules
+    conserve momentum and energy to round-off (P_ref is one constant, and
+    sum_i sum_j A_ij P_ref = 0 by antisymmetry) and they differ by the residual's force.
+    Measured: Mach 0.21 after two steps under "zero", exactly 0 under the default."""
+    rest = _jittered_gas(lambda x: np.full(len(x), 5.0))
+    t = 0.02
+    moved = solver_nd.run(rest, t, closure=0, reference_pressure="zero")
+    still = solver_nd.run(rest, t, closure=0)
+    c = float(np.sqrt(1.4 * 5.0))
+    assert float(np.abs(np.asarray(moved.state.u)).max()) > 0.05 * c
+    assert float(np.abs(np.asarray(still.state.u)).max()) < 1e-13 * c
+    wave = _jittered_gas(lambda x: 5.0 + 0.5 * np.sin(2 * np.pi * x[:, 0]) * np.sin(2 * np.pi * x[:, 1]))
+    runs = [solver_nd.run(wave, t, reference_pressure=rule) for rule in ("min", "zero")]
+    for res in runs:
+        cons = res.conservation
+        assert abs(cons["energy_rel_drift"]) < 1e-13
+        assert abs(cons["momentum_x_rel_drift"]) < 1e-14 and abs(cons["momentum_y_rel_drift"]) < 1e-14
+    du = np.abs(np.asarray(runs[0].state.u) - np.asarray(runs[1].state.u)).max()
+    assert du > 1e-6 * float(np.abs(np.asarray(runs[1].state.u)).max())
+
+
+def test_reference_pressure_is_zero_at_jumps_vacuum_and_tension():
+    """sweep.reference_pressure_of: max(min P, 0) in a smooth flow; 0 where a particle is
+    at a jump, where one has a vacuum ghost (not a wall's mirror ghost), for a material in
+    tension, and under "zero"; an unknown rule is refused by name."""
+    x, vol, r, box = _lattice_pairs(n=8)
+    p = all_pairs(x, r, box)
+    geo = build(p, vol, r, surfaces=False)
+    P = jnp.linspace(2.0, 3.0, x.shape[0])
+    none = jnp.zeros(x.shape[0], bool)
+    one = none.at[5].set(True)
+    assert float(sweep.reference_pressure_of(geo, P, none)) == 2.0
+    assert float(sweep.reference_pressure_of(geo, P, none, "zero")) == 0.0
+    assert float(sweep.reference_pressure_of(geo, P, one)) == 0.0
+    assert float(sweep.reference_pressure_of(geo, P - 2.5, none)) == 0.0
+    ghost = geo.ghost.at[3, 0].set(True)
+    assert float(sweep.reference_pressure_of(geo._replace(ghost=ghost), P, none)) == 0.0
+    mirror = geo._replace(ghost=ghost, wall=ghost, wall_n=jnp.zeros(geo.ghost_d.shape))
+    assert float(sweep.reference_pressure_of(mirror, P, none)) == 2.0
+    with pytest.raises(ValueError, match="reference_pressure must be one of min, zero"):
+        solver_nd.run(_jittered_gas(lambda x: np.ones(len(x)), n=6), 0.01, reference_pressure="mean")
 
 
 def test_central_gfd_blows_up_upwind_lp_stays_stable():
@@ -643,3 +706,22 @@ def test_normal_dissipation_does_not_brake_a_vortex_at_first_order():
     assert loss_axis > 0.05
     assert abs(loss_normal) < loss_axis / 4
     assert out["normal"][1] < 0.8 * out["axis"][1]
+
+
+def test_reference_pressure_halves_the_gresho_error():
+    """The Gresho vortex at 32^2, order 2, t = 0.5 (P from 5 to 5.8, Mach 0.35 at most):
+    the residual's force under reference_pressure="zero" is P ~ 5 times the unclosed area;
+    under the default it is (P - P_ref), at most 0.8 times it. Measured: L1 of v_phi
+    0.0429 against 0.0896 (docs/method_nd.md, "The reference pressure"). Momentum and
+    energy to round-off under both."""
+    from lpjax.verify_nd import gresho_error
+
+    prob = problems_nd.gresho_vortex(32)
+    err = {}
+    for rule in ("min", "zero"):
+        res = solver_nd.run(prob, 0.5, reference_pressure=rule)
+        err[rule] = gresho_error(res.state)
+        assert abs(res.conservation["energy_rel_drift"]) < 1e-13
+        assert abs(res.conservation["momentum_x_rel_drift"]) < 1e-14
+    assert err["min"] < 0.05
+    assert err["zero"] > 1.8 * err["min"]

@@ -22,22 +22,28 @@ def test_walls_reject_bad_descriptions():
     assert not bool(w.outside(np.array([0.5, 1.0])))
 
 
-def test_gas_at_rest_in_a_closed_box_scales_with_pressure_over_stiffness():
+def test_gas_at_rest_in_a_closed_box_stays_at_rest():
     """The wall face closes each wall particle exactly, so a uniform pressure exerts no
-    force on it; what moves is the closure residual of the rows behind it, a force P
-    times O(1) of the area: the Mach number it makes scales with P / (rho c^2). Measured
-    (docs/method_nd.md): 2.0e-3 for the ideal gas (P / rho c^2 = 0.71), 2.0e-5 with
-    p_inf = 100 (7.1e-3), the regime of liquids and powders where walls matter here."""
+    force on it. Under reference_pressure="zero" what moves is the closure residual of
+    the rows behind it, a force P times O(1) of the area: the Mach number it makes scales
+    with P / (rho c^2). Measured (docs/method_nd.md): 2.0e-3 for the ideal gas
+    (P / rho c^2 = 0.71), 2.0e-5 with p_inf = 100 (7.1e-3). Under the default, P_ref is
+    the uniform pressure itself (the flow is smooth and meets no vacuum), the residual
+    carries no force, and the gas stays at rest to round-off."""
     mach = {}
     for p_inf in (0.0, 100.0):
         prob = problems_nd.gas_in_box(20, p_inf=p_inf)
         c = float(np.sqrt(1.4 * (1.0 + p_inf)))
-        res = solver_nd.run(prob, 0.2 / c)
+        res = solver_nd.run(prob, 0.2 / c, reference_pressure="zero")
         assert res.conservation["mass_rel_drift"] == 0.0
         mach[p_inf] = float(np.abs(np.asarray(res.state.u)).max()) / c
+        rest = solver_nd.run(prob, 0.2 / c)
+        assert float(np.abs(np.asarray(rest.state.u)).max()) / c < 1e-13
+        assert rest.conservation["mass_rel_drift"] == 0.0
     ratio = mach[0.0] / mach[100.0]
     assert 0.8 * 101.0 < ratio < 1.2 * 101.0, mach
     assert mach[100.0] < 5e-5, mach
+    assert mach[0.0] > 1e-4, mach  # the residual's force, which the default takes away
 
 
 def test_shock_reflects_off_a_wall_as_off_its_mirror_image():
