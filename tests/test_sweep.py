@@ -725,3 +725,16 @@ def test_reference_pressure_halves_the_gresho_error():
         assert abs(res.conservation["momentum_x_rel_drift"]) < 1e-14
     assert err["min"] < 0.05
     assert err["zero"] > 1.8 * err["min"]
+
+
+def test_gresho_converges_early():
+    """The Gresho vortex (gamma 5/3, P0 = 5) at t = 0.05, before the sheared particle
+    arrangement's instability sets in (docs/verification.md, **gresho**, "Where the error
+    comes from, over time"): L1 of v_phi 9.80e-3 and 3.71e-3 at 32^2 and 64^2, order 1.40
+    (1.49 on to 128^2; PyClaw's order at t = 1 is 1.45). First order gives 0.0373 and
+    0.0195 here, order 0.94."""
+    from lpjax.verify_nd import gresho_error
+
+    err = [gresho_error(solver_nd.run(problems_nd.gresho_vortex(n), 0.05).state) for n in (32, 64)]
+    assert err[1] < 4.5e-3
+    assert np.log2(err[0] / err[1]) > 1.25
