@@ -9,7 +9,7 @@ the outside (r > 0.4, at rest), the density's scatter (exact 1 everywhere), the 
 resolutions at each time say whether the error converges early and stalls later.
 
     python experiments/gresho_history.py [--ns 32 64 128] [--times 0.05 0.1 0.25 0.5 1]
-        [--opt key=value ...] [--tag T] [--plot-n N]
+        [--opt key=value ...] [--P0 P] [--tag T] [--plot-n N]
 
 Writes experiments/results/gresho_history{tag}.json.
 """
@@ -68,6 +68,7 @@ def main():
     ap.add_argument("--ns", type=int, nargs="+", default=[32, 64, 128])
     ap.add_argument("--times", type=float, nargs="+", default=[0.05, 0.1, 0.25, 0.5, 1.0])
     ap.add_argument("--opt", nargs="*", default=[], help="solver_nd.run options, key=value")
+    ap.add_argument("--P0", type=float, default=5.0, help="the background pressure (5: Liska & Wendroff's)")
     ap.add_argument("--tag", default="")
     ap.add_argument("--plot-n", type=int, default=None,
                     help="at this n, plot 1/V - 1 at every output time (gresho_history{tag}_n{N}.png)")
@@ -86,7 +87,7 @@ def main():
         opts[k] = v
     rows = []
     for n in a.ns:
-        prob = problems_nd.gresho_vortex(n)
+        prob = problems_nd.gresho_vortex(n, P0=a.P0)
         L0 = verify_nd.gresho_angular_momentum(prob.state)
         frames = [] if n == a.plot_n else None
         t0 = time.time()
@@ -106,8 +107,8 @@ def main():
     out = {"command": "python experiments/gresho_history.py " + " ".join(
                [f"--ns {' '.join(map(str, a.ns))}", f"--times {' '.join(map(str, a.times))}"]
                + ([f"--opt {' '.join(a.opt)}"] if a.opt else []) + ([f"--tag {a.tag}"] if a.tag else [])
-               + ([f"--plot-n {a.plot_n}"] if a.plot_n else [])),
-           "options": opts, "gamma": 5.0 / 3.0, "P0": 5.0,
+               + ([f"--plot-n {a.plot_n}"] if a.plot_n else []) + ([f"--P0 {a.P0:g}"] if a.P0 != 5.0 else [])),
+           "options": opts, "gamma": 5.0 / 3.0, "P0": a.P0,
            "norm": "mean over particles of |v_phi - v_phi,exact| (PyClaw's)",
            "machine": platform.processor() or platform.machine(), "date": time.strftime("%Y-%m-%d %H:%M"),
            "runs": rows, "orders": orders}
