@@ -78,7 +78,7 @@ class Plan(eqx.Module):
     dissipation: str = eqx.field(static=True, default="axis")
     jump_ratio: float = eqx.field(static=True, default=sweep.JUMP_RATIO)
     pair_radius: str | float = eqx.field(static=True, default=PAIR_RADIUS)
-    reference_pressure: str = eqx.field(static=True, default="min")
+    reference_pressure: str = eqx.field(static=True, default=sweep.REFERENCE_PRESSURE)
 
 
 class LPState(eqx.Module):
@@ -103,7 +103,7 @@ def plan(problem, t_end: float, *, order: int = 2, cfl: float = 0.4, limiter="ex
          closure: int = CLOSURE_ITERS, step_margin: float = 1.25, pair_margin: float = 1.5,
          capacity_multiplier: float = 2.0, box_margin: float = 0.25, kappa: float | None = None,
          dissipation: str = "axis", jump_ratio: float = sweep.JUMP_RATIO,
-         pair_radius: str | float = PAIR_RADIUS, reference_pressure: str = "min"):
+         pair_radius: str | float = PAIR_RADIUS, reference_pressure: str = sweep.REFERENCE_PRESSURE):
     """Run ``problem`` forward (:func:`lpjax.solver_nd.run`) and size a differentiated run.
 
     The forward run has no intermediate output times, so that its steps are the ones

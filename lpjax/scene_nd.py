@@ -60,7 +60,7 @@ from .config import Choice, ConfigError, Required, dump_config, load_config, set
 from .geometry import CLOSURE_ITERS
 from .scene1d import SCHEMA as SCHEMA_1D
 from .scene1d import _check_numerics, _check_output, _count, _fields, _new_run_dir, _number
-from .sweep import JUMP_RATIO
+from .sweep import JUMP_RATIO, REFERENCE_PRESSURES
 
 __all__ = ["KINDS", "SCHEMA", "resolve", "load_case", "build_problem", "run_case", "splash"]
 
@@ -121,7 +121,7 @@ SCHEMA = {
         "dissipation": Choice("axis", "normal"),  # lpjax.sweep.normal_jump
         "jump_ratio": JUMP_RATIO,  # lpjax.sweep.jump; .inf closes the areas everywhere
         "pair_radius": None,  # null: lpjax.pairs.PAIR_RADIUS (a cap of 2); "min", "max" or a cap c >= 1
-        "reference_pressure": Choice("min", "zero"),  # lpjax.sweep.reference_pressure_of
+        "reference_pressure": Choice(*REFERENCE_PRESSURES),  # lpjax.sweep.reference_pressure_of; the first is the default
     },
     "output": SCHEMA_1D["output"],  # the same output section as a 1D case
 }

@@ -246,7 +246,7 @@ def _pair_reach(r, cap, xp=jnp):
 @functools.lru_cache(maxsize=32)
 def _chunk_fn(order, limiter, K, box, surfaces, chunk, upwind=True, closure=CLOSURE_ITERS, walls=None,
               gravity=None, volume_closure=0, kappa=None, dissipation="axis", jump_ratio=sweep.JUMP_RATIO,
-              shock_volume=None, pair_radius=PAIR_RADIUS, reference_pressure="min"):
+              shock_volume=None, pair_radius=PAIR_RADIUS, reference_pressure=sweep.REFERENCE_PRESSURE):
     cap = pair_cap(pair_radius)
 
     @compiler.jit
@@ -327,7 +327,7 @@ def run(problem: ProblemND, t_end: float, *, order: int = 2, cfl: float = 0.4, l
         progress: bool = False, upwind: bool = True, closure: int = CLOSURE_ITERS,
         volume_closure: int = 0, kappa: float | None = None, dissipation: str = "axis",
         jump_ratio: float = sweep.JUMP_RATIO, shock_volume: float | None = None,
-        pair_radius: str | float = PAIR_RADIUS, reference_pressure: str = "min") -> ResultND:
+        pair_radius: str | float = PAIR_RADIUS, reference_pressure: str = sweep.REFERENCE_PRESSURE) -> ResultND:
     """Integrate a 2D/3D problem to ``t_end`` (arguments as :func:`lpjax.solver.run`).
 
     ``upwind=False`` replaces the Riemann fluxes by central averages (the accurate

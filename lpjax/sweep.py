@@ -239,6 +239,7 @@ def check_shock_volume(ratio) -> float | None:
 
 
 REFERENCE_PRESSURES = ("min", "zero")
+REFERENCE_PRESSURE = "min"  # the default rule (reference_pressure_of)
 
 
 def check_reference_pressure(rule: str) -> str:
@@ -248,7 +249,7 @@ def check_reference_pressure(rule: str) -> str:
     return rule
 
 
-def reference_pressure_of(geo: Geometry, P, at_jump, rule: str = "min"):
+def reference_pressure_of(geo: Geometry, P, at_jump, rule: str = REFERENCE_PRESSURE):
     """P_ref of one sweep's momentum flux m du_i = -dt sum_j A_ij (P*_ij - P_ref), a scalar.
 
     "min" (the default): max(min_i P_i, 0) while the flow is smooth, and 0 where any
@@ -357,7 +358,7 @@ def sweep(state: Particles, eos, cand, axis, dt, *, order: int, limiter: str, K:
           box=None, surfaces: bool = True, upwind: bool = True, closure: int = CLOSURE_ITERS,
           step_pairs: Pairs | None = None, walls=None, volume_closure: int = 0, kappa: float | None = None,
           dissipation: str = "axis", jump_ratio: float = JUMP_RATIO, pair_radius: str | float = PAIR_RADIUS,
-          reference_pressure: str = "min"):
+          reference_pressure: str = REFERENCE_PRESSURE):
     """One sweep of length dt along ``axis`` (an int, or a traced integer); returns the new
     state and a SweepInfo.
     ``reference_pressure``: the rule of P_ref in the momentum flux, "min" (the default) or
@@ -519,7 +520,7 @@ def step(state: Particles, eos, cand, dt, parity, *, order: int, limiter: str, K
          walls=None, gravity=None, volume_closure: int = 0, base: Pairs | None = None,
          kappa: float | None = None, dissipation: str = "axis", scan_sweeps: bool = True,
          jump_ratio: float = JUMP_RATIO, shock_volume: float | None = None, pair_radius: str | float = PAIR_RADIUS,
-         reference_pressure: str = "min"):
+         reference_pressure: str = REFERENCE_PRESSURE):
     """One Strang-split LP step; ``parity`` (0/1, traced or not) picks the sweep order
     (:func:`traced_sequence`). ``base``: the step's pair set, :func:`step_pairs` of
     ``state`` (found here when None; the solver finds it once for the step and
