@@ -23,6 +23,7 @@ import numpy as np
 
 import lpjax
 from lpjax import exact_nd, problems_nd, solver_nd, verify_nd
+from lpjax.config import parse_override
 
 ANNULI = {"core": (0.0, 0.2), "ring": (0.2, 0.4), "outside": (0.4, 2.0)}
 
@@ -74,17 +75,7 @@ def main():
                     help="at this n, plot 1/V - 1 at every output time (gresho_history{tag}_n{N}.png)")
     a = ap.parse_args()
     lpjax.set_precision("float64")
-    opts = {}
-    for kv in a.opt:
-        k, v = kv.split("=", 1)
-        try:
-            v = int(v)
-        except ValueError:
-            try:
-                v = float(v)
-            except ValueError:
-                pass
-        opts[k] = v
+    opts = dict(parse_override(kv) for kv in a.opt)  # values read as YAML, as a scene's overrides
     rows = []
     for n in a.ns:
         prob = problems_nd.gresho_vortex(n, P0=a.P0)

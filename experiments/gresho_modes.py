@@ -30,6 +30,7 @@ from scipy.sparse.linalg import LinearOperator, eigs
 
 import lpjax
 from lpjax import problems_nd, solver_nd, sweep
+from lpjax.config import parse_override
 from lpjax.state import Particles
 
 
@@ -51,10 +52,7 @@ def main():
     ap.add_argument("--tag", default="")
     a = ap.parse_args()
     lpjax.set_precision("float64")
-    opts = {}
-    for kv in a.opt:
-        k, v = kv.split("=", 1)
-        opts[k] = int(v) if v.isdigit() else (float(v) if v.replace(".", "", 1).isdigit() else v)
+    opts = dict(parse_override(kv) for kv in a.opt)  # values read as YAML, as a scene's overrides
     n = a.n
     prob = problems_nd.gresho_vortex(n)
     st = solver_nd.run(prob, a.t0).state if a.t0 > 0 else prob.state
